@@ -22,6 +22,11 @@ use std::ops::Range;
 pub const MAX_LEVEL_LIMIT: u32 = 32;
 /// Largest tile size the contract allows, in texels.
 pub const MAX_TILE_SIZE: u32 = 4096;
+/// Tile side a daemon uses unless told otherwise.
+pub const DEFAULT_TILE_SIZE: u32 = 256;
+/// Gutter a daemon uses unless told otherwise: enough for bilinear and
+/// bicubic reads next to a tile edge.
+pub const DEFAULT_GUTTER: u32 = 4;
 
 /// What a texel index outside a level's extent refers to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

@@ -1,0 +1,235 @@
+//! The shared tile cache: one per daemon, for every client.
+//!
+//! - Single-flight: the first request for a missing tile starts its
+//!   rasterisation as a task of its own; every request that arrives while it
+//!   runs waits for that result. A requester that goes away does not cancel
+//!   the work, and no tile is rasterised twice while it stays cached.
+//! - Budget: resident bytes never exceed the budget. Eviction is CLOCK: a hit
+//!   sets the tile's reference bit (an atomic store, no lock); the hand, under
+//!   the one mutex taken only when a tile is inserted, clears set bits and
+//!   evicts the first tile whose bit is clear.
+//! - Rasterisation runs on tokio's blocking threads, at most `raster_threads`
+//!   at once.
+
+use std::collections::VecDeque;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+use bytes::Bytes;
+use dashmap::DashMap;
+use dashmap::mapref::entry::Entry;
+use tokio::sync::{Semaphore, watch};
+use vtex_proto::tiling::TileKey;
+
+use crate::raster::{RasterError, rasterise_tile};
+use crate::stats::Stats;
+use crate::store::Texture;
+
+/// The outcome a waiter receives: the tile's bytes or why there are none.
+type Shared = Option<Result<Bytes, TileError>>;
+
+/// Why a tile could not be produced.
+#[derive(Clone, Debug, thiserror::Error)]
+pub enum TileError {
+    #[error(transparent)]
+    Raster(#[from] RasterError),
+    #[error("the rasteriser failed: {0}")]
+    Crashed(String),
+}
+
+#[derive(Debug)]
+enum Slot {
+    Ready(Arc<Resident>),
+    Pending(watch::Receiver<Shared>),
+}
+
+#[derive(Debug)]
+struct Resident {
+    rgba: Bytes,
+    referenced: AtomicBool,
+}
+
+/// The CLOCK ring and the byte count it guards.
+#[derive(Debug, Default)]
+struct Clock {
+    ring: VecDeque<TileKey>,
+    resident_bytes: u64,
+}
+
+/// A tile as a request receives it.
+#[derive(Clone, Debug)]
+pub struct Fetched {
+    pub rgba: Bytes,
+    /// The cache already held it.
+    pub cached: bool,
+}
+
+#[derive(Debug)]
+pub struct TileCache {
+    budget_bytes: u64,
+    slots: DashMap<TileKey, Slot>,
+    clock: Mutex<Clock>,
+    raster_permits: Arc<Semaphore>,
+    stats: Arc<Stats>,
+}
+
+impl TileCache {
+    pub fn new(budget_bytes: u64, raster_threads: usize, stats: Arc<Stats>) -> TileCache {
+        TileCache {
+            budget_bytes,
+            slots: DashMap::new(),
+            clock: Mutex::default(),
+            raster_permits: Arc::new(Semaphore::new(raster_threads.max(1))),
+            stats,
+        }
+    }
+
+    pub fn budget_bytes(&self) -> u64 {
+        self.budget_bytes
+    }
+
+    /// Resident tiles and their bytes.
+    pub fn resident(&self) -> (u64, u64) {
+        let clock = self.lock_clock();
+        (clock.ring.len() as u64, clock.resident_bytes)
+    }
+
+    /// The tile for `key` of `texture`: from the cache, from a rasterisation
+    /// already running, or from a new one.
+    pub async fn get(
+        self: &Arc<Self>,
+        texture: &Arc<Texture>,
+        key: TileKey,
+    ) -> Result<Fetched, TileError> {
+        let mut pending = match self.slots.get(&key).as_deref() {
+            Some(Slot::Ready(tile)) => return Ok(self.hit(tile)),
+            Some(Slot::Pending(rx)) => {
+                self.stats.coalesced_waits.inc();
+                rx.clone()
+            }
+            None => match self.slots.entry(key) {
+                // Another request got here between the two lookups.
+                Entry::Occupied(slot) => match slot.get() {
+                    Slot::Ready(tile) => return Ok(self.hit(tile)),
+                    Slot::Pending(rx) => {
+                        self.stats.coalesced_waits.inc();
+                        rx.clone()
+                    }
+                },
+                Entry::Vacant(slot) => {
+                    self.stats.cache_misses.inc();
+                    let (tx, rx) = watch::channel(None);
+                    slot.insert(Slot::Pending(rx.clone()));
+                    tokio::spawn(self.clone().fill(texture.clone(), key, tx));
+                    rx
+                }
+            },
+        };
+        let outcome = pending
+            .wait_for(Option::is_some)
+            .await
+            .map_err(|_| TileError::Crashed("rasterisation task ended without a result".into()))?;
+        match outcome.as_ref() {
+            Some(Ok(rgba)) => Ok(Fetched {
+                rgba: rgba.clone(),
+                cached: false,
+            }),
+            Some(Err(e)) => Err(e.clone()),
+            None => unreachable!("wait_for returned on Some"),
+        }
+    }
+
+    fn hit(&self, tile: &Resident) -> Fetched {
+        self.stats.cache_hits.inc();
+        tile.referenced.store(true, Ordering::Relaxed);
+        Fetched {
+            rgba: tile.rgba.clone(),
+            cached: true,
+        }
+    }
+
+    /// Rasterises one tile, publishes it to the cache and to every waiter.
+    async fn fill(self: Arc<Self>, texture: Arc<Texture>, key: TileKey, tx: watch::Sender<Shared>) {
+        self.stats.in_flight.inc();
+        let outcome = match self.raster_permits.clone().acquire_owned().await {
+            Ok(permit) => {
+                let started = Instant::now();
+                let job = tokio::task::spawn_blocking(move || {
+                    let _permit = permit;
+                    rasterise_tile(&texture, key.level, key.x, key.y)
+                });
+                let outcome = match job.await {
+                    Ok(result) => result.map(Bytes::from).map_err(TileError::from),
+                    Err(join) => Err(TileError::Crashed(join.to_string())),
+                };
+                self.stats
+                    .raster_micros
+                    .add(started.elapsed().as_micros() as u64);
+                outcome
+            }
+            Err(closed) => Err(TileError::Crashed(closed.to_string())),
+        };
+        self.stats.in_flight.dec();
+        match &outcome {
+            Ok(rgba) => {
+                self.stats.tiles_rasterised.inc();
+                self.insert(key, rgba.clone());
+            }
+            Err(e) => {
+                self.stats.raster_errors.inc();
+                tracing::warn!(?key, error = %e, "tile failed");
+                self.slots.remove(&key);
+            }
+        }
+        tx.send_replace(Some(outcome));
+    }
+
+    /// Makes a finished tile resident, evicting others to stay in budget. A
+    /// tile larger than the whole budget is handed to its waiters, not kept.
+    fn insert(&self, key: TileKey, rgba: Bytes) {
+        let bytes = rgba.len() as u64;
+        let mut clock = self.lock_clock();
+        if bytes > self.budget_bytes {
+            self.slots.remove(&key);
+            return;
+        }
+        // Each pass over the ring clears the bits it sees, so two passes evict.
+        let mut budget_for_hand = 2 * clock.ring.len() + 1;
+        while clock.resident_bytes + bytes > self.budget_bytes && budget_for_hand > 0 {
+            budget_for_hand -= 1;
+            let Some(victim) = clock.ring.pop_front() else {
+                break;
+            };
+            let second_chance = match self.slots.get(&victim).as_deref() {
+                Some(Slot::Ready(tile)) => tile.referenced.swap(false, Ordering::Relaxed),
+                _ => false,
+            };
+            if second_chance {
+                clock.ring.push_back(victim);
+            } else if let Some((_, Slot::Ready(tile))) = self.slots.remove(&victim) {
+                clock.resident_bytes -= tile.rgba.len() as u64;
+                self.stats.evictions.inc();
+            }
+        }
+        if clock.resident_bytes + bytes > self.budget_bytes {
+            self.slots.remove(&key);
+            return;
+        }
+        clock.resident_bytes += bytes;
+        clock.ring.push_back(key);
+        self.slots.insert(
+            key,
+            Slot::Ready(Arc::new(Resident {
+                rgba,
+                referenced: AtomicBool::new(false),
+            })),
+        );
+    }
+
+    fn lock_clock(&self) -> std::sync::MutexGuard<'_, Clock> {
+        // The clock's invariants hold between statements; a panic elsewhere
+        // cannot leave it half-updated, so a poisoned lock is still usable.
+        self.clock.lock().unwrap_or_else(|p| p.into_inner())
+    }
+}

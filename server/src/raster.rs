@@ -1,0 +1,225 @@
+//! The rasteriser: one tile of one level, as premultiplied RGBA8.
+//!
+//! Level `L` maps the SVG canvas onto its `W × H` texels; the tile's pixels
+//! cover the texels `[x·T−g, (x+1)·T+g) × [y·T−g, (y+1)·T+g)`. A pixel whose
+//! texel lies outside the level shows the texel that the wrap modes give, so a
+//! tile is assembled from the source windows it needs (at most two per axis,
+//! where a periodic axis crosses its seam), each rendered once, and its pixels
+//! gathered from them. Clamped pixels copy the edge texel; black ones stay
+//! transparent.
+//!
+//! Rendering is resvg with a transform; it is exact at low levels and loses
+//! precision where f32 runs out (about 2^(L−17) texels on the world map).
+
+use std::ops::Range;
+
+use tiny_skia::{Pixmap, Transform};
+use vtex_proto::tiling::Layout;
+
+use crate::store::Texture;
+
+/// Bumped whenever the pixels for the same input change: part of every texture id.
+pub const RASTER_VERSION: u32 = 1;
+
+/// Texels rendered around every window and thrown away: tiny-skia's clipping
+/// disturbs the pixels next to a pixmap's edge, and those must not reach a tile.
+pub const RENDER_MARGIN: u64 = 8;
+
+/// Why a tile could not be rasterised.
+#[derive(Clone, Debug, thiserror::Error)]
+pub enum RasterError {
+    #[error("tile ({level}, {x}, {y}) is outside the texture's levels")]
+    OutOfRange { level: u32, x: u64, y: u64 },
+    #[error("cannot allocate a {0}x{1} pixmap")]
+    Allocation(u32, u32),
+}
+
+/// Rasterises tile `(x, y)` of `level`: `side² · 4` bytes, rows top to bottom.
+pub fn rasterise_tile(
+    texture: &Texture,
+    level: u32,
+    x: u64,
+    y: u64,
+) -> Result<Vec<u8>, RasterError> {
+    let layout = &texture.layout;
+    if !layout.contains(&vtex_proto::tiling::TileKey {
+        texture: texture.id,
+        level,
+        x,
+        y,
+    }) {
+        return Err(RasterError::OutOfRange { level, x, y });
+    }
+    let size = layout.level_size(level);
+    let side = layout.tile_side();
+    let (ox, oy) = layout.tile_origin(x, y);
+    let [wrap_u, wrap_v] = layout.wrap();
+    let columns: Vec<Option<u64>> = (0..side as i64)
+        .map(|i| wrap_u.texel(ox + i, size.width))
+        .collect();
+    let rows: Vec<Option<u64>> = (0..side as i64)
+        .map(|j| wrap_v.texel(oy + j, size.height))
+        .collect();
+
+    let mut tile = vec![0u8; side as usize * side as usize * 4];
+    let scale = (
+        size.width as f64 / layout.width(),
+        size.height as f64 / layout.height(),
+    );
+    for window_y in source_windows(&rows) {
+        for window_x in source_windows(&columns) {
+            let window = render_window(&texture.tree, scale, &window_x, &window_y)?;
+            gather(
+                &mut tile, side, &window, &window_x, &window_y, &columns, &rows,
+            );
+        }
+    }
+    Ok(tile)
+}
+
+/// The rendering of the texels `xs × ys` of a level.
+struct Window {
+    pixmap: Pixmap,
+}
+
+fn render_window(
+    tree: &usvg::Tree,
+    scale: (f64, f64),
+    xs: &Range<u64>,
+    ys: &Range<u64>,
+) -> Result<Window, RasterError> {
+    let m = RENDER_MARGIN;
+    let (w, h) = (
+        (xs.end - xs.start + 2 * m) as u32,
+        (ys.end - ys.start + 2 * m) as u32,
+    );
+    let mut pixmap = Pixmap::new(w, h).ok_or(RasterError::Allocation(w, h))?;
+    let transform = Transform::from_row(
+        scale.0 as f32,
+        0.0,
+        0.0,
+        scale.1 as f32,
+        -(xs.start as f64 - m as f64) as f32,
+        -(ys.start as f64 - m as f64) as f32,
+    );
+    resvg::render(tree, transform, &mut pixmap.as_mut());
+    Ok(Window { pixmap })
+}
+
+/// Copies into the tile every pixel whose source texel the window holds.
+fn gather(
+    tile: &mut [u8],
+    side: u32,
+    window: &Window,
+    xs: &Range<u64>,
+    ys: &Range<u64>,
+    columns: &[Option<u64>],
+    rows: &[Option<u64>],
+) {
+    let data = window.pixmap.data();
+    let stride = window.pixmap.width() as usize * 4;
+    let m = RENDER_MARGIN;
+    for (j, row) in rows.iter().enumerate() {
+        let Some(sy) = row.filter(|sy| ys.contains(sy)) else {
+            continue;
+        };
+        let src_row = &data[(sy - ys.start + m) as usize * stride..][..stride];
+        let dst_row = &mut tile[j * side as usize * 4..][..side as usize * 4];
+        for (i, column) in columns.iter().enumerate() {
+            let Some(sx) = column.filter(|sx| xs.contains(sx)) else {
+                continue;
+            };
+            let s = (sx - xs.start + m) as usize * 4;
+            dst_row[i * 4..i * 4 + 4].copy_from_slice(&src_row[s..s + 4]);
+        }
+    }
+}
+
+/// The source texel ranges a tile axis needs, merged: one range unless a
+/// periodic axis crosses its seam.
+fn source_windows(sources: &[Option<u64>]) -> Vec<Range<u64>> {
+    let mut ranges: Vec<Range<u64>> = Vec::new();
+    for &s in sources.iter().flatten() {
+        match ranges.iter_mut().find(|r| r.start <= s + 1 && s <= r.end) {
+            Some(r) => {
+                r.start = r.start.min(s);
+                r.end = r.end.max(s + 1);
+            }
+            None => ranges.push(s..s + 1),
+        }
+    }
+    ranges.sort_by_key(|r| r.start);
+    // Ranges grown from both ends may now touch.
+    let mut merged: Vec<Range<u64>> = Vec::with_capacity(ranges.len());
+    for r in ranges {
+        match merged.last_mut() {
+            Some(last) if r.start <= last.end => last.end = last.end.max(r.end),
+            _ => merged.push(r),
+        }
+    }
+    merged
+}
+
+/// Renders the texels `[x0, x0+w) × [y0, y0+h)` of a level as one pixmap,
+/// with no wrapping: the reference that stitched tiles are compared against.
+pub fn render_region(
+    texture: &Texture,
+    level: u32,
+    x0: u64,
+    y0: u64,
+    w: u32,
+    h: u32,
+) -> Result<Pixmap, RasterError> {
+    let layout: &Layout = &texture.layout;
+    let size = layout.level_size(level);
+    let scale = (
+        size.width as f64 / layout.width(),
+        size.height as f64 / layout.height(),
+    );
+    let window = render_window(
+        &texture.tree,
+        scale,
+        &(x0..x0 + w as u64),
+        &(y0..y0 + h as u64),
+    )?;
+    let m = RENDER_MARGIN as i32;
+    window
+        .pixmap
+        .clone_rect(tiny_skia::IntRect::from_xywh(m, m, w, h).ok_or(RasterError::Allocation(w, h))?)
+        .ok_or(RasterError::Allocation(w, h))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use vtex_proto::tiling::WrapMode;
+
+    #[test]
+    fn windows_merge_and_split_at_the_seam() {
+        let wrap = |origin: i64, n: u64, mode: WrapMode| -> Vec<Option<u64>> {
+            (0..264).map(|i| mode.texel(origin + i, n)).collect()
+        };
+        assert_eq!(
+            source_windows(&wrap(252, 1024, WrapMode::Periodic)),
+            vec![252..516]
+        );
+        assert_eq!(
+            source_windows(&wrap(-4, 1024, WrapMode::Periodic)),
+            vec![0..260, 1020..1024]
+        );
+        // A level narrower than the tile: every texel, once.
+        assert_eq!(
+            source_windows(&wrap(-4, 256, WrapMode::Periodic)),
+            vec![0..256]
+        );
+        assert_eq!(
+            source_windows(&wrap(-4, 128, WrapMode::Clamp)),
+            vec![0..128]
+        );
+        assert_eq!(
+            source_windows(&wrap(-4, 128, WrapMode::Black)),
+            vec![0..128]
+        );
+        assert_eq!(source_windows(&[None, None]), Vec::<Range<u64>>::new());
+    }
+}
