@@ -4,7 +4,9 @@
 //! Layout, one job per file:
 //! - [`config`]: settings and the command line.
 //! - [`store`]: texture names → parsed SVG trees with content-derived ids.
-//! - [`raster`]: one tile of one level → premultiplied RGBA8 (resvg, tiny-skia).
+//! - [`scene`]: a texture's geometry in f64 with a spatial index, built once.
+//! - [`geom`], [`draw`]: clipping to a tile in f64, and drawing with tiny-skia.
+//! - [`raster`]: one tile of one level → premultiplied RGBA8, with wrapped gutters.
 //! - [`cache`]: the shared tile cache (budget, CLOCK eviction, single-flight).
 //! - [`service`]: the gRPC `TextureService`; errors become `Status` there.
 //! - [`stats`]: counters.
@@ -14,7 +16,10 @@
 
 pub mod cache;
 pub mod config;
+pub mod draw;
+pub mod geom;
 pub mod raster;
+pub mod scene;
 pub mod service;
 pub mod stats;
 pub mod store;

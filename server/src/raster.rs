@@ -8,22 +8,36 @@
 //! gathered from them. Clamped pixels copy the edge texel; black ones stay
 //! transparent.
 //!
-//! Rendering is resvg with a transform; it is exact at low levels and loses
-//! precision where f32 runs out (about 2^(L−17) texels on the world map).
+//! Each window is drawn from the texture's [`Scene`](crate::scene::Scene):
+//! only the geometry near it, clipped and moved to window-local coordinates
+//! in f64 (see [`draw`](crate::draw)). [`Renderer::Resvg`] renders the whole
+//! tree with a transform instead; it is the reference at low levels, where it
+//! is exact, and the baseline of the benchmarks.
 
 use std::ops::Range;
 
 use tiny_skia::{Pixmap, Transform};
 use vtex_proto::tiling::Layout;
 
+use crate::draw::{self, LevelScale};
+use crate::geom;
 use crate::store::Texture;
 
 /// Bumped whenever the pixels for the same input change: part of every texture id.
-pub const RASTER_VERSION: u32 = 1;
+pub const RASTER_VERSION: u32 = 2;
 
-/// Texels rendered around every window and thrown away: tiny-skia's clipping
-/// disturbs the pixels next to a pixmap's edge, and those must not reach a tile.
-pub const RENDER_MARGIN: u64 = 8;
+/// Texels rendered around every window and thrown away: clipping disturbs the
+/// pixels next to a pixmap's edge, and those must not reach a tile.
+pub const RENDER_MARGIN: i64 = 8;
+
+/// How a window of texels is drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Renderer {
+    /// The scene: only what touches the window, in f64 tile-local geometry.
+    Scene,
+    /// resvg on the whole tree with a transform.
+    Resvg,
+}
 
 /// Why a tile could not be rasterised.
 #[derive(Clone, Debug, thiserror::Error)]
@@ -36,6 +50,17 @@ pub enum RasterError {
 
 /// Rasterises tile `(x, y)` of `level`: `side² · 4` bytes, rows top to bottom.
 pub fn rasterise_tile(
+    texture: &Texture,
+    level: u32,
+    x: u64,
+    y: u64,
+) -> Result<Vec<u8>, RasterError> {
+    rasterise_tile_with(Renderer::Scene, texture, level, x, y)
+}
+
+/// [`rasterise_tile`] with a chosen renderer.
+pub fn rasterise_tile_with(
+    renderer: Renderer,
     texture: &Texture,
     level: u32,
     x: u64,
@@ -68,7 +93,7 @@ pub fn rasterise_tile(
     );
     for window_y in source_windows(&rows) {
         for window_x in source_windows(&columns) {
-            let window = render_window(&texture.tree, scale, &window_x, &window_y)?;
+            let window = render_window(renderer, texture, scale, &window_x, &window_y)?;
             gather(
                 &mut tile, side, &window, &window_x, &window_y, &columns, &rows,
             );
@@ -77,33 +102,64 @@ pub fn rasterise_tile(
     Ok(tile)
 }
 
-/// The rendering of the texels `xs × ys` of a level.
+/// The rendering of a grid-aligned rectangle of texels that holds a window.
 struct Window {
     pixmap: Pixmap,
+    /// Level texel of the pixmap's first pixel.
+    origin: (i64, i64),
 }
 
+/// Renders the texels `xs × ys` of a level, with a margin around them.
 fn render_window(
-    tree: &usvg::Tree,
+    renderer: Renderer,
+    texture: &Texture,
     scale: (f64, f64),
     xs: &Range<u64>,
     ys: &Range<u64>,
 ) -> Result<Window, RasterError> {
-    let m = RENDER_MARGIN;
-    let (w, h) = (
-        (xs.end - xs.start + 2 * m) as u32,
-        (ys.end - ys.start + 2 * m) as u32,
+    let (x0, y0, x1, y1) = geom::grid_window(
+        xs.start as i64,
+        ys.start as i64,
+        xs.end as i64,
+        ys.end as i64,
+        RENDER_MARGIN,
     );
+    let (w, h) = ((x1 - x0) as u32, (y1 - y0) as u32);
     let mut pixmap = Pixmap::new(w, h).ok_or(RasterError::Allocation(w, h))?;
-    let transform = Transform::from_row(
-        scale.0 as f32,
-        0.0,
-        0.0,
-        scale.1 as f32,
-        -(xs.start as f64 - m as f64) as f32,
-        -(ys.start as f64 - m as f64) as f32,
-    );
-    resvg::render(tree, transform, &mut pixmap.as_mut());
-    Ok(Window { pixmap })
+    match renderer {
+        Renderer::Scene => {
+            let window = geom::Rect {
+                x0: x0 as f64,
+                y0: y0 as f64,
+                x1: x1 as f64,
+                y1: y1 as f64,
+            };
+            draw::draw_window(
+                &texture.scene,
+                LevelScale {
+                    sx: scale.0,
+                    sy: scale.1,
+                },
+                window,
+                &mut pixmap.as_mut(),
+            );
+        }
+        Renderer::Resvg => {
+            let transform = Transform::from_row(
+                scale.0 as f32,
+                0.0,
+                0.0,
+                scale.1 as f32,
+                -(x0 as f64) as f32,
+                -(y0 as f64) as f32,
+            );
+            resvg::render(&texture.tree, transform, &mut pixmap.as_mut());
+        }
+    }
+    Ok(Window {
+        pixmap,
+        origin: (x0, y0),
+    })
 }
 
 /// Copies into the tile every pixel whose source texel the window holds.
@@ -118,18 +174,18 @@ fn gather(
 ) {
     let data = window.pixmap.data();
     let stride = window.pixmap.width() as usize * 4;
-    let m = RENDER_MARGIN;
+    let (ox, oy) = window.origin;
     for (j, row) in rows.iter().enumerate() {
         let Some(sy) = row.filter(|sy| ys.contains(sy)) else {
             continue;
         };
-        let src_row = &data[(sy - ys.start + m) as usize * stride..][..stride];
+        let src_row = &data[(sy as i64 - oy) as usize * stride..][..stride];
         let dst_row = &mut tile[j * side as usize * 4..][..side as usize * 4];
         for (i, column) in columns.iter().enumerate() {
             let Some(sx) = column.filter(|sx| xs.contains(sx)) else {
                 continue;
             };
-            let s = (sx - xs.start + m) as usize * 4;
+            let s = (sx as i64 - ox) as usize * 4;
             dst_row[i * 4..i * 4 + 4].copy_from_slice(&src_row[s..s + 4]);
         }
     }
@@ -163,12 +219,11 @@ fn source_windows(sources: &[Option<u64>]) -> Vec<Range<u64>> {
 /// Renders the texels `[x0, x0+w) × [y0, y0+h)` of a level as one pixmap,
 /// with no wrapping: the reference that stitched tiles are compared against.
 pub fn render_region(
+    renderer: Renderer,
     texture: &Texture,
     level: u32,
-    x0: u64,
-    y0: u64,
-    w: u32,
-    h: u32,
+    (x0, y0): (u64, u64),
+    (w, h): (u32, u32),
 ) -> Result<Pixmap, RasterError> {
     let layout: &Layout = &texture.layout;
     let size = layout.level_size(level);
@@ -177,15 +232,19 @@ pub fn render_region(
         size.height as f64 / layout.height(),
     );
     let window = render_window(
-        &texture.tree,
+        renderer,
+        texture,
         scale,
         &(x0..x0 + w as u64),
         &(y0..y0 + h as u64),
     )?;
-    let m = RENDER_MARGIN as i32;
+    let (ox, oy) = window.origin;
+    let rect =
+        tiny_skia::IntRect::from_xywh((x0 as i64 - ox) as i32, (y0 as i64 - oy) as i32, w, h)
+            .ok_or(RasterError::Allocation(w, h))?;
     window
         .pixmap
-        .clone_rect(tiny_skia::IntRect::from_xywh(m, m, w, h).ok_or(RasterError::Allocation(w, h))?)
+        .clone_rect(rect)
         .ok_or(RasterError::Allocation(w, h))
 }
 

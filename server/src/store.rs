@@ -16,6 +16,7 @@ use vtex_proto::tiling::{Layout, LayoutError, WrapMode};
 
 use crate::config::Config;
 use crate::raster::RASTER_VERSION;
+use crate::scene::Scene;
 
 /// The root attribute naming a texture's default wrap modes, u then v
 /// (`data-vtex-wrap="periodic clamp"`); without it both axes clamp.
@@ -65,6 +66,7 @@ struct ParsedFile {
     stamp: FileStamp,
     content: blake3::Hash,
     tree: Arc<usvg::Tree>,
+    scene: Arc<Scene>,
     default_wrap: [WrapMode; 2],
     file_bytes: u64,
 }
@@ -85,6 +87,7 @@ pub struct Texture {
     pub name: String,
     pub layout: Layout,
     pub tree: Arc<usvg::Tree>,
+    pub scene: Arc<Scene>,
     /// Size of the file as stored.
     pub file_bytes: u64,
     /// The file version this texture was made from; textures of a replaced
@@ -212,6 +215,7 @@ impl TextureStore {
             name: name.to_owned(),
             layout,
             tree: file.tree.clone(),
+            scene: file.scene.clone(),
             file_bytes: file.file_bytes,
             file: file.clone(),
         });
@@ -362,12 +366,27 @@ fn parse_file(
     };
     let tree =
         usvg::Tree::from_xmltree(&doc, &parse_options()).map_err(|e| malformed(e.to_string()))?;
+    let scene = Scene::build(&tree, &|_| false);
     let size = tree.size();
-    tracing::debug!(name, width = size.width(), height = size.height(), "parsed");
+    tracing::debug!(
+        name,
+        width = size.width(),
+        height = size.height(),
+        items = scene.items.len(),
+        "parsed"
+    );
+    if scene.fallbacks > 0 {
+        tracing::info!(
+            name,
+            fallbacks = scene.fallbacks,
+            "parts drawn by resvg (exact at moderate levels only)"
+        );
+    }
     Ok(ParsedFile {
         stamp,
         content,
         tree: Arc::new(tree),
+        scene: Arc::new(scene),
         default_wrap,
         file_bytes,
     })

@@ -172,12 +172,11 @@ async fn tiles_stitch_and_gutters_match_neighbours() {
     let texture = store.open("world-50m.svgz", [None, None]).await.unwrap();
     assert_eq!(texture.id, info.texture_id);
     let reference = vtexd::raster::render_region(
+        vtexd::raster::Renderer::Scene,
         &texture,
         level,
-        2 * t as u64,
-        t as u64,
-        2 * t as u32,
-        2 * t as u32,
+        (2 * t as u64, t as u64),
+        (2 * t as u32, 2 * t as u32),
     )
     .unwrap();
     let (max, differing) = compare_rgba(
