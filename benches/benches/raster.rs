@@ -1,5 +1,6 @@
-//! One tile's rasterisation on the 10m world map, at levels 0, 4, 8 and 12,
-//! over the Isle of Wight (lon -1.3, lat 50.67) and over open ocean.
+//! One tile's rasterisation on the 10m world map (945k points), over the Isle
+//! of Wight (lon -1.3, lat 50.67) and over open ocean, at levels 0 to 24: the
+//! scene renderer against plain resvg with a transform, in the same run.
 //!
 //! `cargo bench -p vtex-benches --bench raster`
 
@@ -8,28 +9,36 @@ use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use vtex_benches::{ISLE_OF_WIGHT, OPEN_OCEAN, open_texture, tile_at};
-use vtexd::raster::rasterise_tile;
+use vtexd::raster::{Renderer, rasterise_tile_with};
+
+const LEVELS: [u32; 7] = [0, 4, 8, 12, 16, 20, 24];
 
 fn raster(c: &mut Criterion) {
     let texture = open_texture("world-10m.svgz");
-    let mut group = c.benchmark_group("raster_tile_10m");
-    group
-        .sample_size(10)
-        .warm_up_time(Duration::from_millis(500))
-        .measurement_time(Duration::from_secs(3));
-    for (place, lon_lat) in [("isle_of_wight", ISLE_OF_WIGHT), ("open_ocean", OPEN_OCEAN)] {
-        for level in [0u32, 4, 8, 12] {
-            let (x, y) = tile_at(&texture.layout, level, lon_lat);
-            group.bench_with_input(
-                BenchmarkId::new(place, level),
-                &(level, x, y),
-                |b, &(level, x, y)| {
-                    b.iter(|| black_box(rasterise_tile(&texture, level, x, y).expect("tile")))
-                },
-            );
+    for (renderer, name) in [(Renderer::Scene, "scene"), (Renderer::Resvg, "resvg")] {
+        let mut group = c.benchmark_group(format!("raster_10m_{name}"));
+        group
+            .sample_size(10)
+            .warm_up_time(Duration::from_millis(300))
+            .measurement_time(Duration::from_secs(2));
+        for (place, lon_lat) in [("isle_of_wight", ISLE_OF_WIGHT), ("open_ocean", OPEN_OCEAN)] {
+            for level in LEVELS {
+                let (x, y) = tile_at(&texture.layout, level, lon_lat);
+                group.bench_with_input(
+                    BenchmarkId::new(place, level),
+                    &(level, x, y),
+                    |b, &(level, x, y)| {
+                        b.iter(|| {
+                            black_box(
+                                rasterise_tile_with(renderer, &texture, level, x, y).expect("tile"),
+                            )
+                        })
+                    },
+                );
+            }
         }
+        group.finish();
     }
-    group.finish();
 }
 
 criterion_group!(benches, raster);

@@ -15,6 +15,13 @@ use crate::scene::{Affine, Drawing, PaintStyle, Scene, Seg, Shape, StrokeStyle, 
 
 /// Curves are flattened to within this many texels.
 const TOLERANCE: f64 = 1.0 / 32.0;
+/// Polylines are thinned to points this many texels apart (at low levels a
+/// texel holds many points of a detailed map).
+const SIMPLIFY: f64 = 1.0 / 16.0;
+
+fn distance_squared(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)
+}
 
 /// Level texels per canvas unit, on each axis.
 #[derive(Clone, Copy, Debug)]
@@ -143,7 +150,14 @@ fn draw_shape(
     };
     let stroke = |target: &mut PixmapMut| {
         if let Some(style) = &shape.stroke {
-            let Some(paint) = paint_of(&style.paint) else {
+            // A stroke thinner than a texel is drawn one texel wide with its
+            // opacity scaled by its width, as tiny-skia draws thin strokes.
+            let coverage = (style.width * stroke_texels_per_unit(style, scale)).min(1.0) as f32;
+            let faded = PaintStyle {
+                paint: style.paint.paint.clone(),
+                opacity: style.paint.opacity * coverage,
+            };
+            let Some(paint) = paint_of(&faded) else {
                 return;
             };
             if let Some(path) = stroke_outline(subs, style, scale, window) {
@@ -191,15 +205,29 @@ fn fill_outline(subs: &[&Subpath], scale: LevelScale, window: Rect) -> Option<ti
             if outside_on_one_side(&run.bbox, &canvas_window) {
                 clipper.skip_to(scale.texel(sub.segs[end - 1].end()));
             } else {
-                for seg in &sub.segs[from..end] {
+                // Points closer than SIMPLIFY to the last one kept are
+                // dropped, except a run's last, so every window that draws
+                // a run draws the same points of it.
+                let mut last = scale.texel(if from == 0 {
+                    sub.start
+                } else {
+                    sub.segs[from - 1].end()
+                });
+                for (k, seg) in sub.segs[from..end].iter().enumerate() {
                     match *seg {
-                        Seg::Line(p) => clipper.line_to(scale.texel(p)),
-                        Seg::Cubic(c1, c2, p) => clipper.cubic_to(
-                            scale.texel(c1),
-                            scale.texel(c2),
-                            scale.texel(p),
-                            TOLERANCE,
-                        ),
+                        Seg::Line(p) => {
+                            let q = scale.texel(p);
+                            if from + k + 1 == end
+                                || distance_squared(q, last) >= SIMPLIFY * SIMPLIFY
+                            {
+                                clipper.line_to(q);
+                                last = q;
+                            }
+                        }
+                        Seg::Cubic(c1, c2, p) => {
+                            last = scale.texel(p);
+                            clipper.cubic_to(scale.texel(c1), scale.texel(c2), last, TOLERANCE)
+                        }
                     }
                 }
             }
@@ -215,20 +243,25 @@ fn outside_on_one_side(r: &Rect, w: &Rect) -> bool {
     r.x1 <= w.x0 || r.x0 >= w.x1 || r.y1 <= w.y0 || r.y0 >= w.y1
 }
 
-/// The outline of a stroke near the window, clipped to it.
+/// Texels per unit of a stroke's width and dashes at this level.
+fn stroke_texels_per_unit(style: &StrokeStyle, scale: LevelScale) -> f64 {
+    if style.non_scaling {
+        1.0
+    } else {
+        scale.uniform()
+    }
+}
+
+/// The outline of a stroke near the window, clipped to it (at least one texel wide).
 fn stroke_outline(
     subs: &[&Subpath],
     style: &StrokeStyle,
     scale: LevelScale,
     window: Rect,
 ) -> Option<tiny_skia::Path> {
-    let texels_per_unit = if style.non_scaling {
-        1.0
-    } else {
-        scale.uniform()
-    };
-    let width = style.width * texels_per_unit;
-    if width <= 0.0 {
+    let texels_per_unit = stroke_texels_per_unit(style, scale);
+    let width = (style.width * texels_per_unit).max(1.0);
+    if style.width <= 0.0 {
         return None;
     }
     // Pieces of the path within `near` of the window; their cut ends lie
@@ -251,7 +284,7 @@ fn stroke_outline(
         if !sub.bbox.intersects(&near_canvas) {
             continue;
         }
-        for piece in pieces(sub, scale, &near, &near_canvas) {
+        for piece in pieces(sub, scale, &near, &near_canvas, style.dash.is_some()) {
             if let Some((dashes, offset)) = &style.dash {
                 let phase = offset * texels_per_unit + piece.length_before;
                 let dashes: Vec<f64> = dashes.iter().map(|d| d * texels_per_unit).collect();
@@ -278,26 +311,36 @@ struct Piece {
     path: BezPath,
     /// Length along the subpath before the piece starts, in texels.
     length_before: f64,
+    /// The piece's last point so far.
+    last: Point,
+    /// It begins at the subpath's start.
+    from_start: bool,
 }
 
-/// Maximal runs of segments near the window; long lines cut to it.
-fn pieces(sub: &Subpath, scale: LevelScale, near: &Rect, near_canvas: &Rect) -> Vec<Piece> {
-    let point = |p: [f64; 2]| {
-        let t = scale.texel(p);
-        Point::new(t[0], t[1])
-    };
+/// Maximal runs of segments near the window, long lines cut to it; the
+/// pieces of a closed ring that meet at its start are joined there (so the
+/// start gets its join), unless dashed (a dash pattern starts at the start).
+fn pieces(
+    sub: &Subpath,
+    scale: LevelScale,
+    near: &Rect,
+    near_canvas: &Rect,
+    dashed: bool,
+) -> Vec<Piece> {
     let texels = scale.uniform();
-    let dashed = !sub.lengths.is_empty();
     let mut out: Vec<Piece> = Vec::new();
     let mut current: Option<Piece> = None;
     let mut from = sub.start;
     let mut seg_index = 0usize;
-    let whole_ring = sub.closed && sub.bbox.intersects(near_canvas) && {
-        let b = sub.bbox;
-        near_canvas.x0 <= b.x0
-            && b.x1 <= near_canvas.x1
-            && near_canvas.y0 <= b.y0
-            && b.y1 <= near_canvas.y1
+    let start_piece = |at: Point, length_before: f64, seg_index: usize, t0: f64| {
+        let mut path = BezPath::new();
+        path.move_to(at);
+        Piece {
+            path,
+            length_before,
+            last: at,
+            from_start: seg_index == 0 && t0 == 0.0,
+        }
     };
     for run in &sub.runs {
         let end = run.end as usize;
@@ -307,6 +350,10 @@ fn pieces(sub: &Subpath, scale: LevelScale, near: &Rect, near_canvas: &Rect) -> 
             seg_index = end;
             continue;
         }
+        // Thinning restarts at every run and ignores the window, so every
+        // window keeps the same points; dashes keep all (their phase is exact).
+        let thin = if dashed { 0.0 } else { SIMPLIFY * SIMPLIFY };
+        let mut kept = scale.texel(from);
         for seg in &sub.segs[seg_index..end] {
             let before = if dashed {
                 sub.lengths[seg_index] * texels
@@ -315,44 +362,40 @@ fn pieces(sub: &Subpath, scale: LevelScale, near: &Rect, near_canvas: &Rect) -> 
             };
             match *seg {
                 Seg::Line(p) => {
-                    let (a, b) = (scale.texel(from), scale.texel(p));
-                    match clip_segment(a, b, near) {
-                        None => out.extend(current.take()),
-                        Some((t0, t1)) => {
-                            let lerp = |t: f64| {
-                                Point::new(a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t)
-                            };
-                            if t0 > 0.0 {
-                                out.extend(current.take());
-                            }
-                            let piece = current.get_or_insert_with(|| {
-                                let mut path = BezPath::new();
-                                path.move_to(lerp(t0));
-                                let seg_len = (b[0] - a[0]).hypot(b[1] - a[1]);
-                                Piece {
-                                    path,
-                                    length_before: before + seg_len * t0,
+                    let b = scale.texel(p);
+                    if seg_index + 1 == end || distance_squared(b, kept) >= thin {
+                        let a = std::mem::replace(&mut kept, b);
+                        match clip_segment(a, b, near) {
+                            None => out.extend(current.take()),
+                            Some((t0, t1)) => {
+                                let lerp = |t: f64| {
+                                    Point::new(a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t)
+                                };
+                                if t0 > 0.0 {
+                                    out.extend(current.take());
                                 }
-                            });
-                            piece.path.line_to(lerp(t1));
-                            if t1 < 1.0 {
-                                out.extend(current.take());
+                                let seg_len = (b[0] - a[0]).hypot(b[1] - a[1]);
+                                let piece = current.get_or_insert_with(|| {
+                                    start_piece(lerp(t0), before + seg_len * t0, seg_index, t0)
+                                });
+                                piece.path.line_to(lerp(t1));
+                                piece.last = lerp(t1);
+                                if t1 < 1.0 {
+                                    out.extend(current.take());
+                                }
                             }
                         }
                     }
                 }
                 Seg::Cubic(c1, c2, p) => {
-                    let hull = Rect::of_points(&[from, c1, c2, p]);
-                    if hull.intersects(near_canvas) {
-                        let piece = current.get_or_insert_with(|| {
-                            let mut path = BezPath::new();
-                            path.move_to(point(from));
-                            Piece {
-                                path,
-                                length_before: before,
-                            }
-                        });
-                        piece.path.curve_to(point(c1), point(c2), point(p));
+                    let (a, c1, c2, b) = (kept, scale.texel(c1), scale.texel(c2), scale.texel(p));
+                    kept = b;
+                    if Rect::of_points(&[a, c1, c2, b]).intersects(near) {
+                        let pt = |q: [f64; 2]| Point::new(q[0], q[1]);
+                        let piece = current
+                            .get_or_insert_with(|| start_piece(pt(a), before, seg_index, 0.0));
+                        piece.path.curve_to(pt(c1), pt(c2), pt(b));
+                        piece.last = pt(b);
                     } else {
                         out.extend(current.take());
                     }
@@ -362,10 +405,18 @@ fn pieces(sub: &Subpath, scale: LevelScale, near: &Rect, near_canvas: &Rect) -> 
             seg_index += 1;
         }
     }
-    out.extend(current.take());
-    // A closed ring wholly near the window is one closed piece, so its start gets a join.
-    if whole_ring && out.len() == 1 {
-        out[0].path.close_path();
+    // `current` is still open only if it reaches the ring's end.
+    if let Some(mut last) = current.take() {
+        if sub.closed && !dashed {
+            if last.from_start {
+                last.path.close_path();
+            } else if out.first().is_some_and(|p| p.from_start) {
+                let first = out.remove(0);
+                last.path.extend(first.path.iter().skip(1));
+                last.last = first.last;
+            }
+        }
+        out.push(last);
     }
     out
 }

@@ -147,12 +147,30 @@ impl Clipper {
         if a == p {
             return;
         }
-        // Whole edge on one side outside: its clamped image is enough.
-        if Rect::of_points(&[a, p]).outside_on_one_side(&self.window) {
+        // Whole edge on one side outside: its clamped image is enough. An
+        // edge inside one grid cell has nothing to split.
+        if Rect::of_points(&[a, p]).outside_on_one_side(&self.window) || self.same_cell(a, p) {
             self.emit(p);
             return;
         }
         self.split_at_grid(a, p);
+    }
+
+    /// Whether both points lie inside the window in one grid cell.
+    #[inline]
+    fn same_cell(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+        let w = &self.window;
+        let (ax, ay, bx, by) = (a[0] - w.x0, a[1] - w.y0, b[0] - w.x0, b[1] - w.y0);
+        let (width, height) = (w.x1 - w.x0, w.y1 - w.y0);
+        let inside = |x: f64, limit: f64| x >= 0.0 && x < limit;
+        // Non-negative, so truncation is the floor.
+        let cell = |x: f64| x as i64 / GRID;
+        inside(ax, width)
+            && inside(bx, width)
+            && inside(ay, height)
+            && inside(by, height)
+            && cell(ax) == cell(bx)
+            && cell(ay) == cell(by)
     }
 
     /// Adds a straight run known to lie on one side outside the window: only
@@ -201,31 +219,9 @@ impl Clipper {
     /// edge alone), and emits every piece clamped.
     fn split_at_grid(&mut self, a: [f64; 2], b: [f64; 2]) {
         let mut ts = std::mem::take(&mut self.crossings);
-        ts.clear();
-        for axis in 0..2 {
-            let (lo, hi) = (a[axis].min(b[axis]), a[axis].max(b[axis]));
-            let (w0, w1) = if axis == 0 {
-                (self.window.x0, self.window.x1)
-            } else {
-                (self.window.y0, self.window.y1)
-            };
-            // Only grid lines inside the window can separate visible pieces;
-            // its sides are grid lines too.
-            let first = ((lo.max(w0) / GRID as f64).ceil() as i64) * GRID;
-            let last = ((hi.min(w1) / GRID as f64).floor() as i64) * GRID;
-            let mut g = first;
-            while g <= last {
-                let t = (g as f64 - a[axis]) / (b[axis] - a[axis]);
-                if t > 0.0 && t < 1.0 {
-                    ts.push(t);
-                }
-                g += GRID;
-            }
-        }
-        ts.sort_by(|x, y| x.partial_cmp(y).unwrap_or(std::cmp::Ordering::Equal));
+        grid_crossings(a, b, &self.window, &mut ts);
         for &t in &ts {
-            // The same formula from the same endpoints in every window.
-            self.emit([a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t]);
+            self.emit(lerp(a, b, t));
         }
         self.emit(b);
         self.crossings = ts;
@@ -234,9 +230,10 @@ impl Clipper {
     /// Clamps a point to the window, rounds it, and appends it.
     fn emit(&mut self, [x, y]: [f64; 2]) {
         let w = &self.window;
-        let local =
-            |v: f64, lo: f64, hi: f64| ((v.clamp(lo, hi) * QUANTUM).round() / QUANTUM - lo) as f32;
-        let (lx, ly) = (local(x, w.x0, w.x1), local(y, w.y0, w.y1));
+        let (lx, ly) = (
+            local(x.clamp(w.x0, w.x1), w.x0),
+            local(y.clamp(w.y0, w.y1), w.y0),
+        );
         if self.open {
             self.path.line_to(lx, ly);
         } else {
@@ -244,6 +241,43 @@ impl Clipper {
             self.open = true;
         }
     }
+}
+
+/// The parameters, in order, where `a → b` crosses the grid lines inside
+/// the window (its sides included), computed from the edge alone.
+fn grid_crossings(a: [f64; 2], b: [f64; 2], window: &Rect, ts: &mut Vec<f64>) {
+    ts.clear();
+    for axis in 0..2 {
+        let (lo, hi) = (a[axis].min(b[axis]), a[axis].max(b[axis]));
+        let (w0, w1) = if axis == 0 {
+            (window.x0, window.x1)
+        } else {
+            (window.y0, window.y1)
+        };
+        let first = ((lo.max(w0) / GRID as f64).ceil() as i64) * GRID;
+        let last = ((hi.min(w1) / GRID as f64).floor() as i64) * GRID;
+        let mut g = first;
+        while g <= last {
+            let t = (g as f64 - a[axis]) / (b[axis] - a[axis]);
+            if t > 0.0 && t < 1.0 {
+                ts.push(t);
+            }
+            g += GRID;
+        }
+    }
+    ts.sort_unstable_by(f64::total_cmp);
+}
+
+/// The same formula from the same endpoints in every window.
+#[inline]
+fn lerp(a: [f64; 2], b: [f64; 2], t: f64) -> [f64; 2] {
+    [a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t]
+}
+
+/// Rounds a level-texel coordinate and makes it window-local.
+#[inline]
+fn local(v: f64, lo: f64) -> f32 {
+    ((v * QUANTUM).round() / QUANTUM - lo) as f32
 }
 
 /// Largest distance of the control points from the chord: an upper bound of

@@ -124,3 +124,84 @@ pub fn write_png(path: &Path, width: u32, height: u32, rgba: &[u8]) {
     let pixmap = tiny_skia::Pixmap::from_vec(rgba.to_vec(), size).expect("pixmap");
     pixmap.save_png(path).expect("write png");
 }
+
+/// How an image compares with a reference, outside and on anti-aliased edges.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Golden {
+    /// Largest per-channel difference away from anti-aliased edges: where
+    /// both images vary by at most [`SMOOTH`] per channel over the 3×3
+    /// neighbourhood (so smooth gradients count, edges of either do not).
+    pub max_flat: u8,
+    /// Largest per-channel difference anywhere.
+    pub max_any: u8,
+    /// Pixels compared away from edges.
+    pub flat_pixels: usize,
+    /// Pixels on edges whose difference exceeds the flat tolerance.
+    pub edge_pixels_over: usize,
+    pub pixels: usize,
+}
+
+/// Largest per-channel range over a 3×3 neighbourhood that is not an edge.
+pub const SMOOTH: u8 = 2;
+
+/// Whether an image varies by at most [`SMOOTH`] per channel around a pixel.
+fn smooth(img: &[u8], w: usize, h: usize, x: usize, y: usize) -> bool {
+    (0..4).all(|c| {
+        let (mut lo, mut hi) = (255u8, 0u8);
+        for j in y.saturating_sub(1)..(y + 2).min(h) {
+            for i in x.saturating_sub(1)..(x + 2).min(w) {
+                let v = img[(j * w + i) * 4 + c];
+                lo = lo.min(v);
+                hi = hi.max(v);
+            }
+        }
+        hi - lo <= SMOOTH
+    })
+}
+
+/// Compares RGBA8 images; when the flat tolerance is exceeded, writes
+/// `name-got.png`, `name-want.png` and `name-diff.png` (×16) to the output folder.
+pub fn golden(
+    name: &str,
+    width: u32,
+    height: u32,
+    got: &[u8],
+    want: &[u8],
+    flat_tolerance: u8,
+) -> Golden {
+    assert_eq!(got.len(), want.len(), "{name}: images differ in size");
+    let (w, h) = (width as usize, height as usize);
+    let px = |img: &[u8], x: usize, y: usize| -> [u8; 4] {
+        img[(y * w + x) * 4..][..4].try_into().unwrap()
+    };
+    let mut report = Golden {
+        pixels: w * h,
+        ..Golden::default()
+    };
+    let mut diff = vec![0u8; got.len()];
+    for y in 0..h {
+        for x in 0..w {
+            let (g, r) = (px(got, x, y), px(want, x, y));
+            let d = g.iter().zip(&r).map(|(a, b)| a.abs_diff(*b)).max().unwrap();
+            report.max_any = report.max_any.max(d);
+            let flat = smooth(want, w, h, x, y) && smooth(got, w, h, x, y);
+            if flat {
+                report.flat_pixels += 1;
+                report.max_flat = report.max_flat.max(d);
+            } else if d > flat_tolerance {
+                report.edge_pixels_over += 1;
+            }
+            for c in 0..3 {
+                diff[(y * w + x) * 4 + c] = d.saturating_mul(16);
+            }
+            diff[(y * w + x) * 4 + 3] = 255;
+        }
+    }
+    if report.max_flat > flat_tolerance {
+        let out = output_dir();
+        write_png(&out.join(format!("{name}-got.png")), width, height, got);
+        write_png(&out.join(format!("{name}-want.png")), width, height, want);
+        write_png(&out.join(format!("{name}-diff.png")), width, height, &diff);
+    }
+    report
+}
