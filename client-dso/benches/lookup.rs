@@ -1,0 +1,181 @@
+//! Lookup cost: ns per lookup on L1 hits (a coherent batch of 256, as one
+//! 16 x 16 grid), and the per-grid cost of a batch that misses the L1 (one
+//! GetTiles round trip to a daemon whose own cache is warm).
+#![allow(clippy::unwrap_used)]
+
+use std::hint::black_box;
+use std::sync::Arc;
+use std::time::Duration;
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use vtex_client::batch;
+use vtex_client::cache::{Tile, TileCache};
+use vtex_client::tiling::{Layout, TileKey, WrapMode};
+use vtex_client::{Client, Error, Filter, Options, Quad, Texture};
+
+/// A 16 x 16 grid of micropolygons `size` texels of `level` across (with an
+/// anisotropy of `stretch` along u), starting at texel (i0, j0).
+fn grid(layout: &Layout, level: u32, i0: f64, j0: f64, size: f64, stretch: f64) -> Vec<Quad> {
+    let s = layout.level_size(level);
+    let (w, h) = (s.width as f64, s.height as f64);
+    let mut quads = Vec::with_capacity(256);
+    for j in 0..16 {
+        for i in 0..16 {
+            let (x, y) = (i0 + i as f64 * size, j0 + j as f64 * size);
+            let (dx, dy) = (size * stretch, size);
+            quads.push([
+                [x / w, y / h],
+                [(x + dx) / w, y / h],
+                [(x + dx) / w, (y + dy) / h],
+                [x / w, (y + dy) / h],
+            ]);
+        }
+    }
+    quads
+}
+
+/// An L1 holding every tile the grid needs (pseudo-random texels).
+fn filled_cache(texture: &Texture, filter: Filter, quads: &[Quad]) -> TileCache {
+    let cache = TileCache::new(1 << 30);
+    let layout = &texture.layout;
+    let mut state = 0x2545_F491_4F6C_DD1Du64;
+    for q in quads {
+        let fp =
+            vtex_client::footprint::footprint(q, level0(layout), layout.max_level(), 32.0).unwrap();
+        filter.touch(
+            &fp,
+            &vtex_client::pyramid::Pyramid::new(*layout),
+            &mut |level, x, y| {
+                let key = TileKey {
+                    texture: texture.id,
+                    level,
+                    x,
+                    y,
+                };
+                if cache.get(&key).is_none() {
+                    let texels: Vec<u8> = (0..layout.tile_bytes())
+                        .map(|_| {
+                            state ^= state << 13;
+                            state ^= state >> 7;
+                            state ^= state << 17;
+                            state as u8
+                        })
+                        .collect();
+                    cache.insert(Arc::new(Tile {
+                        key,
+                        side: layout.tile_side(),
+                        texels: texels.into(),
+                    }));
+                }
+            },
+        );
+    }
+    cache
+}
+
+fn level0(layout: &Layout) -> (f64, f64) {
+    let s = layout.level_size(0);
+    (s.width as f64, s.height as f64)
+}
+
+fn l1_hits(c: &mut Criterion) {
+    let layout = Layout::new(
+        4096.0,
+        2048.0,
+        256,
+        4,
+        22,
+        [WrapMode::Periodic, WrapMode::Clamp],
+    )
+    .unwrap();
+    let texture = Texture::new(1, "bench", layout);
+    let mut group = c.benchmark_group("l1_hit_batch_of_256");
+    group.throughput(Throughput::Elements(256));
+    let cases = [
+        ("point", Filter::Point, 1.0),
+        ("bilinear", Filter::Bilinear, 1.0),
+        ("box", Filter::Box, 1.0),
+        ("box_aniso8", Filter::Box, 8.0),
+    ];
+    for (name, filter, stretch) in cases {
+        // Level 6, one-texel micropolygons inside tile (3, 3) (aniso: 8 x 1).
+        let quads = grid(&layout, 6, 800.5, 810.25, 1.0, stretch);
+        let cache = filled_cache(&texture, filter, &quads);
+        let mut out = vec![[0.0f32; 4]; quads.len()];
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                let outcome = batch::run(
+                    &texture,
+                    filter,
+                    32.0,
+                    black_box(&quads),
+                    &mut out,
+                    &cache,
+                    |_| Err(Error::Internal("the L1 holds every tile".into())),
+                )
+                .unwrap();
+                black_box(outcome);
+            })
+        });
+    }
+    group.finish();
+}
+
+/// A daemon on its own runtime and thread, for the round-trip case.
+fn daemon() -> String {
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    listener.set_nonblocking(true).unwrap();
+    let addr = listener.local_addr().unwrap();
+    std::thread::spawn(move || {
+        let runtime = tokio::runtime::Builder::new_multi_thread()
+            .enable_all()
+            .build()
+            .unwrap();
+        runtime.block_on(async move {
+            let listener = tokio::net::TcpListener::from_std(listener).unwrap();
+            let mut config = vtexd::Config::new(vtexd::config::BUNDLED_TEXTURES);
+            config.max_level = 22;
+            vtexd::run(listener, config, std::future::pending())
+                .await
+                .unwrap();
+        });
+    });
+    format!("http://{addr}")
+}
+
+fn l1_miss(c: &mut Criterion) {
+    let endpoint = daemon();
+    // An L1 too small to keep anything: every grid misses and fetches its tile.
+    let client = Client::connect(Options {
+        endpoint: Some(endpoint),
+        deadline: Duration::from_secs(60),
+        cache_bytes: 1,
+        ..Options::default()
+    })
+    .unwrap();
+    let texture = client.bind("world-110m.svgz", None, None).unwrap();
+    let quads = grid(&texture.layout, 6, 800.5, 810.25, 1.0, 1.0);
+    let mut out = vec![[0.0f32; 4]; quads.len()];
+    // Warm the daemon's cache: the bench measures the round trip, not rasterising.
+    client
+        .lookup_into(&texture, Filter::Bilinear, &quads, &mut out)
+        .unwrap();
+    let mut group = c.benchmark_group("l1_miss_grid_of_256");
+    group.throughput(Throughput::Elements(256));
+    group.bench_function("bilinear_one_get_tiles", |b| {
+        b.iter(|| {
+            client
+                .lookup_into(&texture, Filter::Bilinear, black_box(&quads), &mut out)
+                .unwrap()
+        })
+    });
+    group.finish();
+    let stats = client.stats().unwrap();
+    assert_eq!(
+        stats.get_tiles_calls, stats.batches,
+        "every grid was one round trip"
+    );
+}
+
+criterion_group!(benches, l1_hits, l1_miss);
+criterion_main!(benches);

@@ -1,0 +1,217 @@
+/*
+ * vtex.h — the C interface of the vtex client library (libvtex_client.so).
+ *
+ * A renderer's shader plug-in connects once to the vtex daemon, binds a
+ * texture per shading grid (the "uniform" call), and looks up a whole grid of
+ * micropolygons per call. Each lookup is a quad in texture space (u to the
+ * right, v downward, [0,1]^2 over the texture; outside it the texture's wrap
+ * modes apply) and a filter name; the answer is one RGBA value per quad.
+ *
+ * Results: premultiplied alpha, colour channels sRGB-ENCODED (filtering is
+ * done on the encoded values, as the tiles store them), each in [0,1], as
+ * four floats R G B A per lookup.
+ *
+ * Errors: every function that can fail returns a vtex_status; VTEX_OK (0) is
+ * success. After a failure, vtex_last_error() describes it, for the calling
+ * thread. No function panics, aborts or blocks past the connection's deadline.
+ *
+ * Threads: a vtex_client and its textures may be used from any number of
+ * threads at once, except vtex_close, which must not run concurrently with
+ * any other call on the same client.
+ *
+ * Fork: a client is bound to the process that connected it. In a forked
+ * child, every call on an inherited client fails with VTEX_ERR_FORKED (fast,
+ * without touching the parent's connection); vtex_close on it in the child
+ * releases nothing of the parent's. A child that wants textures opens its
+ * own client with vtex_connect.
+ *
+ * Structs (vtex_options, vtex_texture_info, vtex_stats) are plain data,
+ * owned by the caller; the library keeps no pointer to them.
+ *
+ * Pointers: "borrowed" arguments are only read (or written) during the call
+ * and never kept. Passing a pointer the documentation says must not be NULL
+ * as NULL returns VTEX_ERR_NULL; dangling or too-short arrays are undefined
+ * behaviour, as everywhere in C.
+ */
+#ifndef VTEX_H
+#define VTEX_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* The version of this interface; vtex_abi_version() returns the library's. */
+#define VTEX_ABI_VERSION 1u
+
+/* Status codes. */
+typedef int32_t vtex_status;
+enum {
+    VTEX_OK = 0,
+    VTEX_ERR_NULL = 1,           /* a pointer that must not be NULL was NULL */
+    VTEX_ERR_INVALID = 2,        /* malformed argument: not UTF-8, bad options, a
+                                    texture of another client, bad wrap code */
+    VTEX_ERR_UNKNOWN_FILTER = 3, /* filter name not known (never a silent default) */
+    VTEX_ERR_CONNECT = 4,        /* the daemon cannot be reached */
+    VTEX_ERR_DEADLINE = 5,       /* the daemon did not answer within the deadline */
+    VTEX_ERR_SERVER = 6,         /* the daemon refused (e.g. no such texture) */
+    VTEX_ERR_FORKED = 7,         /* the client belongs to the parent process */
+    VTEX_ERR_PROTOCOL = 8,       /* the daemon's answer breaks the contract */
+    VTEX_ERR_INTERNAL = 9        /* a bug in this library, caught at the boundary */
+};
+
+/* Wrap modes for vtex_bind. */
+enum {
+    VTEX_WRAP_DEFAULT = 0,  /* the texture's own mode */
+    VTEX_WRAP_PERIODIC = 1, /* repeat */
+    VTEX_WRAP_CLAMP = 2,    /* repeat the edge texel */
+    VTEX_WRAP_BLACK = 3     /* transparent black beyond the edge */
+};
+
+/* A connection: opaque; created by vtex_connect, freed by vtex_close. */
+typedef struct vtex_client vtex_client;
+
+/* A bound texture: opaque; owned by its client, valid until vtex_close of
+ * that client. Never free it. */
+typedef struct vtex_texture vtex_texture;
+
+/* Connection options. Initialise with vtex_options_default, then change
+ * fields; zero in a field means "the default". */
+typedef struct vtex_options {
+    uint32_t struct_size;  /* sizeof(vtex_options): set by vtex_options_default */
+    uint32_t deadline_ms;  /* limit on connecting and on every request; default 5000 */
+    uint64_t cache_bytes;  /* budget of the in-process tile cache, shared by all
+                              threads of the client; default 256 MiB. Tiles in
+                              use by running lookups may exceed it briefly. */
+    double max_anisotropy; /* cap on a footprint's major/minor ratio (values
+                              below 1 or not finite: the default, 32) */
+} vtex_options;
+
+/* A bound texture's description. */
+typedef struct vtex_texture_info {
+    uint64_t texture_id;    /* content-derived id */
+    double width, height;   /* canvas size in SVG user units */
+    uint32_t tile_size;     /* texels per tile side, gutter excluded */
+    uint32_t gutter;
+    uint32_t max_level;     /* deepest level: tile_size * 2^max_level texels
+                               on the longer side */
+    int32_t wrap_u, wrap_v; /* VTEX_WRAP_* in effect */
+} vtex_texture_info;
+
+/* Counters of one client (monotonic except the cache_resident_* gauges). */
+typedef struct vtex_stats {
+    uint64_t open_calls;      /* Open requests (first bind of a name) */
+    uint64_t get_tiles_calls; /* GetTiles requests: at most one per lookup call */
+    uint64_t tiles_fetched;
+    uint64_t batches;         /* lookup calls */
+    uint64_t lookups;         /* quads looked up */
+    uint64_t nonfinite_lookups; /* quads with a NaN/Inf coordinate */
+    uint64_t cache_hits, cache_misses, cache_evictions; /* per tile per batch */
+    uint64_t cache_resident_tiles, cache_resident_bytes, cache_budget_bytes;
+} vtex_stats;
+
+/* The library's VTEX_ABI_VERSION. Thread-safe; cannot fail. */
+uint32_t vtex_abi_version(void);
+
+/* Fills *out with the default options.
+ * out: borrowed, must not be NULL. Thread-safe. */
+vtex_status vtex_options_default(vtex_options *out);
+
+/* Connects to the daemon, waiting at most the deadline.
+ * endpoint: borrowed, may be NULL. "http://host:port" or "host:port"; NULL
+ *           or "" means the VTEX_SERVER environment variable, else
+ *           "http://127.0.0.1:7878".
+ * options:  borrowed, may be NULL (all defaults); struct_size must match.
+ * out:      must not be NULL; on VTEX_OK receives a new client, which the
+ *           caller owns and frees with vtex_close. Untouched on failure.
+ * Starts the client's own threads (one I/O thread). Thread-safe.
+ * Errors: VTEX_ERR_CONNECT (nobody listening), VTEX_ERR_DEADLINE, VTEX_ERR_INVALID. */
+vtex_status vtex_connect(const char *endpoint, const vtex_options *options, vtex_client **out);
+
+/* Closes a client: joins its threads and frees its tiles and textures (every
+ * vtex_texture of it becomes invalid). Call it before unloading the library.
+ * client: owned; consumed; may be NULL (no-op). No other call on this client
+ *         may be running or follow. In a forked child it frees nothing of the
+ *         parent's connection (the memory is left as it is). */
+vtex_status vtex_close(vtex_client *client);
+
+/* Changes the deadline of later requests of this client (milliseconds, > 0).
+ * client: borrowed, must not be NULL. Thread-safe. */
+vtex_status vtex_set_deadline_ms(vtex_client *client, uint32_t deadline_ms);
+
+/* Binds a texture by name: the per-grid uniform call. The first bind of a
+ * (name, wrap_u, wrap_v) asks the daemon (one round trip); later binds of it
+ * are a table look-up and return the same pointer. A restarted daemon is
+ * told about the texture again transparently; if its file has changed (a new
+ * content id), the lookup fails with VTEX_ERR_SERVER and the next vtex_bind
+ * of the name returns the new texture (the old pointer stays valid and keeps
+ * its old tiles).
+ * client: borrowed, must not be NULL.
+ * name:   borrowed, must not be NULL; UTF-8 path relative to the daemon's
+ *         texture root, e.g. "world-110m.svgz".
+ * wrap_u, wrap_v: VTEX_WRAP_*.
+ * out:    must not be NULL; on VTEX_OK receives a texture owned by the client
+ *         (valid until vtex_close of the client; do not free).
+ * Thread-safe. Errors: VTEX_ERR_SERVER (no such texture), VTEX_ERR_DEADLINE, ... */
+vtex_status vtex_bind(vtex_client *client, const char *name, int32_t wrap_u, int32_t wrap_v,
+                      const vtex_texture **out);
+
+/* Describes a bound texture.
+ * texture: borrowed, must not be NULL. out: must not be NULL. Thread-safe. */
+vtex_status vtex_texture_describe(const vtex_texture *texture, vtex_texture_info *out);
+
+/* Looks up a batch (e.g. one shading grid): n quads, n RGBA results.
+ * A batch costs at most ONE request to the daemon, for the tiles the
+ * in-process cache lacks; none when it holds them all.
+ * client:  borrowed, must not be NULL.
+ * texture: borrowed, must not be NULL; bound on this client.
+ * filter:  borrowed, must not be NULL: "point" (also "closest", "nearest"),
+ *          "bilinear" (also "linear") or "box" (the mean over the quad's
+ *          area). ASCII case is ignored. Anything else: VTEX_ERR_UNKNOWN_FILTER.
+ * n:       number of quads; 0 is valid (nothing is read or written, and the
+ *          pointers may then be NULL).
+ * quads:   borrowed, 8*n doubles: for each quad its four corners
+ *          u0 v0 u1 v1 u2 v2 u3 v3 in order around the quad (either winding).
+ *          Corners may lie outside [0,1] (wrap modes apply). Must not be NULL
+ *          when n > 0.
+ * rgba:    borrowed, room for 4*n floats, written: premultiplied, sRGB-encoded
+ *          R G B A in [0,1]. Must not be NULL when n > 0; must not overlap quads.
+ * A quad with a NaN or infinite coordinate gives (0,0,0,0) and is counted in
+ * vtex_stats.nonfinite_lookups; it does not fail the batch. Degenerate quads
+ * (zero area, collinear corners) and quads larger than the texture give
+ * finite values. On failure every result is (0,0,0,0).
+ * Thread-safe: threads may look up concurrently (they share the cache).
+ * Errors: VTEX_ERR_DEADLINE, VTEX_ERR_CONNECT, VTEX_ERR_FORKED, ... */
+vtex_status vtex_lookup_quads(vtex_client *client, const vtex_texture *texture, const char *filter,
+                              size_t n, const double *quads, float *rgba);
+
+/* As vtex_lookup_quads, for points with screen-space derivatives (as OSL and
+ * OpenImageIO pass them): the footprint is the parallelogram centred on
+ * (u, v) spanned by (du/dx, dv/dx) and (du/dy, dv/dy).
+ * uv:     borrowed, 2*n doubles: u v per point. Must not be NULL when n > 0.
+ * derivs: borrowed, 4*n doubles: du/dx dv/dx du/dy dv/dy per point. Must not
+ *         be NULL when n > 0.
+ * rgba:   as in vtex_lookup_quads. A NaN/Inf point or derivative: (0,0,0,0). */
+vtex_status vtex_lookup_derivs(vtex_client *client, const vtex_texture *texture, const char *filter,
+                               size_t n, const double *uv, const double *derivs, float *rgba);
+
+/* Copies the client's counters into *out.
+ * client: borrowed, must not be NULL. out: must not be NULL. Thread-safe. */
+vtex_status vtex_get_stats(vtex_client *client, vtex_stats *out);
+
+/* The message of the calling thread's most recent failed call, or "" after
+ * a successful one. Never NULL. The string belongs to the library and stays
+ * valid until the calling thread's next vtex call. Thread-safe (per thread). */
+const char *vtex_last_error(void);
+
+/* A status's name ("VTEX_ERR_DEADLINE"), or "unknown status". Never NULL;
+ * static storage. Thread-safe. */
+const char *vtex_status_name(vtex_status status);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* VTEX_H */

@@ -1,0 +1,266 @@
+//! The in-process tile cache (L1): shared by every thread of the renderer,
+//! bounded in bytes, keyed by [`TileKey`] (whose texture part is the
+//! content-derived id, so a changed file never meets stale tiles).
+//!
+//! A batch resolves each distinct tile once and then holds it by `Arc`, so the
+//! locks and hashing here are paid per tile per batch, never per lookup.
+//! Sharded to keep renderer threads off each other's locks; eviction is CLOCK
+//! (second chance) over a global byte budget.
+
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
+
+use bytes::Bytes;
+use vtex_proto::tiling::TileKey;
+
+const SHARDS: usize = 16;
+
+/// One tile's texels, as received.
+#[derive(Debug)]
+pub struct Tile {
+    pub key: TileKey,
+    pub side: u32,
+    pub texels: Bytes,
+}
+
+impl Tile {
+    fn bytes(&self) -> usize {
+        self.texels.len() + std::mem::size_of::<Tile>()
+    }
+}
+
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
+pub struct CacheStats {
+    pub hits: u64,
+    pub misses: u64,
+    pub inserts: u64,
+    pub evictions: u64,
+    pub resident_tiles: u64,
+    pub resident_bytes: u64,
+    pub budget_bytes: u64,
+}
+
+#[derive(Debug)]
+pub struct TileCache {
+    shards: Box<[Mutex<Shard>]>,
+    budget: usize,
+    resident: AtomicUsize,
+    tiles: AtomicUsize,
+    hits: AtomicU64,
+    misses: AtomicU64,
+    inserts: AtomicU64,
+    evictions: AtomicU64,
+}
+
+#[derive(Debug, Default)]
+struct Shard {
+    index: HashMap<TileKey, usize>,
+    slots: Vec<Option<Slot>>,
+    free: Vec<usize>,
+    hand: usize,
+}
+
+#[derive(Debug)]
+struct Slot {
+    tile: Arc<Tile>,
+    referenced: bool,
+}
+
+impl TileCache {
+    pub fn new(budget_bytes: u64) -> Self {
+        TileCache {
+            shards: (0..SHARDS).map(|_| Mutex::default()).collect(),
+            budget: usize::try_from(budget_bytes).unwrap_or(usize::MAX),
+            resident: AtomicUsize::new(0),
+            tiles: AtomicUsize::new(0),
+            hits: AtomicU64::new(0),
+            misses: AtomicU64::new(0),
+            inserts: AtomicU64::new(0),
+            evictions: AtomicU64::new(0),
+        }
+    }
+
+    pub fn get(&self, key: &TileKey) -> Option<Arc<Tile>> {
+        let mut shard = self.shard(key);
+        let found = match shard.index.get(key).copied() {
+            Some(at) => shard.slots[at].as_mut().map(|slot| {
+                slot.referenced = true;
+                Arc::clone(&slot.tile)
+            }),
+            None => None,
+        };
+        drop(shard);
+        let counter = if found.is_some() {
+            &self.hits
+        } else {
+            &self.misses
+        };
+        counter.fetch_add(1, Ordering::Relaxed);
+        found
+    }
+
+    /// Adds a tile (a tile already present is kept), then evicts down to the budget.
+    pub fn insert(&self, tile: Arc<Tile>) {
+        let home = shard_of(&tile.key);
+        {
+            let mut shard = lock(&self.shards[home]);
+            if shard.index.contains_key(&tile.key) {
+                return;
+            }
+            let bytes = tile.bytes();
+            let key = tile.key;
+            let slot = Some(Slot {
+                tile,
+                referenced: true,
+            });
+            let at = match shard.free.pop() {
+                Some(at) => {
+                    shard.slots[at] = slot;
+                    at
+                }
+                None => {
+                    shard.slots.push(slot);
+                    shard.slots.len() - 1
+                }
+            };
+            shard.index.insert(key, at);
+            self.resident.fetch_add(bytes, Ordering::Relaxed);
+            self.tiles.fetch_add(1, Ordering::Relaxed);
+            self.inserts.fetch_add(1, Ordering::Relaxed);
+        }
+        // Sweep the shards round-robin, one lock at a time: the first round
+        // clears reference bits, the second evicts what was not used since.
+        for k in 1..=2 * SHARDS {
+            if self.resident.load(Ordering::Relaxed) <= self.budget {
+                break;
+            }
+            self.evict_from(&mut lock(&self.shards[(home + k) % SHARDS]));
+        }
+    }
+
+    /// Runs the clock over one shard, at most once around, until the cache fits.
+    fn evict_from(&self, shard: &mut Shard) {
+        let mut steps = shard.slots.len();
+        while steps > 0 && self.resident.load(Ordering::Relaxed) > self.budget {
+            steps -= 1;
+            let at = shard.hand;
+            shard.hand = (shard.hand + 1) % shard.slots.len().max(1);
+            let Some(slot) = shard.slots.get_mut(at).and_then(Option::as_mut) else {
+                continue;
+            };
+            if slot.referenced {
+                slot.referenced = false;
+                continue;
+            }
+            if let Some(slot) = shard.slots[at].take() {
+                shard.index.remove(&slot.tile.key);
+                shard.free.push(at);
+                self.resident
+                    .fetch_sub(slot.tile.bytes(), Ordering::Relaxed);
+                self.tiles.fetch_sub(1, Ordering::Relaxed);
+                self.evictions.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+    }
+
+    pub fn stats(&self) -> CacheStats {
+        CacheStats {
+            hits: self.hits.load(Ordering::Relaxed),
+            misses: self.misses.load(Ordering::Relaxed),
+            inserts: self.inserts.load(Ordering::Relaxed),
+            evictions: self.evictions.load(Ordering::Relaxed),
+            resident_tiles: self.tiles.load(Ordering::Relaxed) as u64,
+            resident_bytes: self.resident.load(Ordering::Relaxed) as u64,
+            budget_bytes: self.budget as u64,
+        }
+    }
+
+    fn shard(&self, key: &TileKey) -> MutexGuard<'_, Shard> {
+        lock(&self.shards[shard_of(key)])
+    }
+}
+
+/// A panic elsewhere cannot leave a shard inconsistent (every update is a
+/// few field writes), so a poisoned lock is still usable.
+fn lock(m: &Mutex<Shard>) -> MutexGuard<'_, Shard> {
+    m.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+fn shard_of(key: &TileKey) -> usize {
+    // Neighbouring tiles land in different shards.
+    let mut h = key.texture ^ (key.level as u64).rotate_left(56);
+    h ^= key.x.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    h ^= key.y.wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
+    h ^= h >> 29;
+    (h.wrapping_mul(0xBF58_476D_1CE4_E5B9) >> 60) as usize % SHARDS
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tile(x: u64, bytes: usize) -> Arc<Tile> {
+        Arc::new(Tile {
+            key: TileKey {
+                texture: 7,
+                level: 3,
+                x,
+                y: 1,
+            },
+            side: 1,
+            texels: Bytes::from(vec![x as u8; bytes]),
+        })
+    }
+
+    #[test]
+    fn hits_and_misses_are_counted() {
+        let cache = TileCache::new(1 << 20);
+        let t = tile(1, 1000);
+        assert!(cache.get(&t.key).is_none());
+        cache.insert(Arc::clone(&t));
+        let got = cache.get(&t.key).unwrap();
+        assert!(Arc::ptr_eq(&got, &t));
+        let s = cache.stats();
+        assert_eq!(
+            (s.hits, s.misses, s.inserts, s.resident_tiles),
+            (1, 1, 1, 1)
+        );
+    }
+
+    #[test]
+    fn stays_within_budget_and_keeps_recently_used_tiles() {
+        let per = tile(0, 10_000).bytes();
+        let cache = TileCache::new((per * 10) as u64);
+        for x in 0..100 {
+            cache.insert(tile(x, 10_000));
+            // Keep tile 0 hot: CLOCK must not evict it.
+            assert!(
+                cache.get(&tile(0, 0).key).is_some(),
+                "tile 0 evicted at {x}"
+            );
+            assert!(cache.stats().resident_bytes <= (per * 10) as u64);
+        }
+        let s = cache.stats();
+        assert_eq!(s.inserts, 100);
+        assert_eq!(s.evictions, 100 - s.resident_tiles);
+        assert!(s.resident_tiles >= 5, "{s:?}");
+    }
+
+    #[test]
+    fn shared_by_threads() {
+        let cache = TileCache::new(u64::MAX);
+        std::thread::scope(|scope| {
+            for t in 0..8u64 {
+                let cache = &cache;
+                scope.spawn(move || {
+                    for x in 0..200 {
+                        cache.insert(tile(t * 1000 + x, 16));
+                        assert!(cache.get(&tile(t * 1000 + x, 0).key).is_some());
+                    }
+                });
+            }
+        });
+        assert_eq!(cache.stats().resident_tiles, 1600);
+    }
+}

@@ -1,0 +1,271 @@
+//! Footprint math: a micropolygon's quad in texture space → its two axes →
+//! the pyramid level (the minor axis spans about one texel) → the number of
+//! probes along the major axis (capped anisotropy). Pure functions over numbers.
+
+/// Four `(u, v)` corners, in order around the quad (either winding).
+pub type Quad = [[f64; 2]; 4];
+
+/// Default cap on the major/minor ratio (OpenImageIO's default too).
+pub const DEFAULT_MAX_ANISOTROPY: f64 = 32.0;
+
+/// What a filter needs to know about one lookup, in texture space.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Footprint {
+    /// Centre of the quad.
+    pub center: [f64; 2],
+    /// The longer axis (a full edge-to-edge vector): probes are spread along it.
+    pub major: [f64; 2],
+    /// The other axis.
+    pub minor: [f64; 2],
+    /// Pyramid level to read.
+    pub level: u32,
+    /// Probes along the major axis, `1..=max_anisotropy`.
+    pub probes: u32,
+}
+
+/// The quad's centre and its two axes (means of opposite edges), or `None`
+/// when a corner or a derived value is not finite.
+pub fn axes(quad: &Quad) -> Option<([f64; 2], [f64; 2], [f64; 2])> {
+    let [p0, p1, p2, p3] = *quad;
+    let center = [
+        0.25 * (p0[0] + p1[0] + p2[0] + p3[0]),
+        0.25 * (p0[1] + p1[1] + p2[1] + p3[1]),
+    ];
+    let a = [
+        0.5 * ((p1[0] - p0[0]) + (p2[0] - p3[0])),
+        0.5 * ((p1[1] - p0[1]) + (p2[1] - p3[1])),
+    ];
+    let b = [
+        0.5 * ((p3[0] - p0[0]) + (p2[0] - p1[0])),
+        0.5 * ((p3[1] - p0[1]) + (p2[1] - p1[1])),
+    ];
+    let finite = center.iter().chain(&a).chain(&b).all(|x| x.is_finite());
+    finite.then_some((center, a, b))
+}
+
+/// The quad of a point and its screen-space derivatives, as OSL and OIIO pass
+/// them: the parallelogram centred on `(u, v)` spanned by `(du/dx, dv/dx)` and
+/// `(du/dy, dv/dy)`.
+pub fn quad_from_derivatives(uv: [f64; 2], dx: [f64; 2], dy: [f64; 2]) -> Quad {
+    let corner = |sx: f64, sy: f64| {
+        [
+            uv[0] + 0.5 * (sx * dx[0] + sy * dy[0]),
+            uv[1] + 0.5 * (sx * dx[1] + sy * dy[1]),
+        ]
+    };
+    [
+        corner(-1.0, -1.0),
+        corner(1.0, -1.0),
+        corner(1.0, 1.0),
+        corner(-1.0, 1.0),
+    ]
+}
+
+/// Level and probe count for axes measured in texels of level 0 (the level
+/// scales exactly by two per level on the long side, and to within a rounded
+/// texel on the short one).
+///
+/// The minor extent is the parallelogram's width across the major axis
+/// (area / major length), so a sheared quad is not mistaken for a wide one.
+/// It is widened to `major / max_anisotropy` first, which bounds the probe
+/// count; the level is then the finest one at which it spans at least one
+/// texel, clamped to `[0, max_level]`. A quad of zero size reads `max_level`.
+pub fn level_and_probes(
+    a_texels0: [f64; 2],
+    b_texels0: [f64; 2],
+    max_level: u32,
+    max_anisotropy: f64,
+) -> (u32, u32) {
+    let max_anisotropy = if max_anisotropy.is_finite() {
+        max_anisotropy.clamp(1.0, 1024.0)
+    } else {
+        DEFAULT_MAX_ANISOTROPY
+    };
+    let (la, lb) = (length(a_texels0), length(b_texels0));
+    let major = la.max(lb);
+    if !major.is_finite() || major <= 0.0 {
+        return (max_level, 1);
+    }
+    let width = cross(a_texels0, b_texels0).abs() / major;
+    let minor = width.max(major / max_anisotropy);
+    let level = finest_level_spanning_one_texel(minor).clamp(0, max_level as i64) as u32;
+    // Probes about one (widened) minor axis apart, and at least a texel.
+    let spacing = minor.max(1.0 / (1u64 << level) as f64);
+    let ratio = (major / spacing).min(max_anisotropy.ceil());
+    // A ceiling that forgives rounding: a square must not get two probes.
+    let whole = ratio as u32;
+    let probes = if (whole as f64) < ratio - 1e-9 * ratio {
+        whole + 1
+    } else {
+        whole
+    };
+    (level, probes.max(1))
+}
+
+/// The smallest `L` with `extent · 2^L >= 1`, i.e. `ceil(−log2(extent))`: for
+/// `extent = m · 2^e` with `m ∈ [1, 2)` that is exactly `−e`, read from the
+/// float's exponent (no logarithm on the per-lookup path).
+#[inline]
+fn finest_level_spanning_one_texel(extent: f64) -> i64 {
+    if extent.is_nan() || extent <= 0.0 {
+        return i64::MAX;
+    }
+    if extent.is_infinite() {
+        return i64::MIN;
+    }
+    let biased = ((extent.to_bits() >> 52) & 0x7ff) as i64;
+    if biased == 0 {
+        // Subnormal: finer than any level.
+        return i64::MAX;
+    }
+    1023 - biased
+}
+
+/// The footprint of a quad on a texture whose level 0 is `level0_texels`
+/// `(width, height)` texels, or `None` for a quad with a non-finite corner.
+pub fn footprint(
+    quad: &Quad,
+    level0_texels: (f64, f64),
+    max_level: u32,
+    max_anisotropy: f64,
+) -> Option<Footprint> {
+    let (center, a, b) = axes(quad)?;
+    let (w, h) = level0_texels;
+    let at = [a[0] * w, a[1] * h];
+    let bt = [b[0] * w, b[1] * h];
+    if !(at.iter().chain(&bt).all(|x| x.is_finite())) {
+        return None;
+    }
+    let (level, probes) = level_and_probes(at, bt, max_level, max_anisotropy);
+    let (major, minor) = if at[0] * at[0] + at[1] * at[1] >= bt[0] * bt[0] + bt[1] * bt[1] {
+        (a, b)
+    } else {
+        (b, a)
+    };
+    Some(Footprint {
+        center,
+        major,
+        minor,
+        level,
+        probes,
+    })
+}
+
+#[inline]
+pub fn length(v: [f64; 2]) -> f64 {
+    let squared = v[0] * v[0] + v[1] * v[1];
+    if squared.is_finite() && squared >= f64::MIN_POSITIVE {
+        squared.sqrt()
+    } else {
+        // Overflow or underflow of the squares.
+        v[0].hypot(v[1])
+    }
+}
+
+#[inline]
+pub fn cross(a: [f64; 2], b: [f64; 2]) -> f64 {
+    a[0] * b[1] - a[1] * b[0]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// A square in texels of a 2:1 texture: `side` in u, twice that in v.
+    fn square(center: [f64; 2], side: f64) -> Quad {
+        let (h, k) = (side / 2.0, side);
+        [
+            [center[0] - h, center[1] - k],
+            [center[0] + h, center[1] - k],
+            [center[0] + h, center[1] + k],
+            [center[0] - h, center[1] + k],
+        ]
+    }
+
+    #[test]
+    fn one_texel_square_reads_its_own_level() {
+        // On a 256 x 128 level 0, a square of 1/(256·2^L) in u is one texel at L.
+        for level in 0..=20u32 {
+            let side = 1.0 / (256.0 * (level as f64).exp2());
+            let fp = footprint(&square([0.3, 0.6], side), (256.0, 128.0), 24, 32.0).unwrap();
+            assert_eq!((fp.level, fp.probes), (level, 1), "level {level}");
+        }
+    }
+
+    #[test]
+    fn level_is_clamped() {
+        let huge = footprint(&square([0.5, 0.5], 50.0), (256.0, 128.0), 24, 32.0).unwrap();
+        assert_eq!(huge.level, 0);
+        let tiny = footprint(&square([0.5, 0.5], 1e-15), (256.0, 128.0), 12, 32.0).unwrap();
+        assert_eq!(tiny.level, 12);
+        let point = footprint(&square([0.5, 0.5], 0.0), (256.0, 128.0), 12, 32.0).unwrap();
+        assert_eq!((point.level, point.probes), (12, 1));
+    }
+
+    #[test]
+    fn anisotropy_is_capped() {
+        // Anisotropy 10^6: the minor axis is widened to major/32, so 32
+        // probes at a level where the widened axis spans a texel or two.
+        let (level, probes) = level_and_probes([1.0, 0.0], [0.0, 1e-6], 30, 32.0);
+        assert_eq!((level, probes), (5, 32));
+        let minor = 1.0 / 32.0 * (level as f64).exp2();
+        assert!((1.0..2.0).contains(&minor), "minor {minor} texels");
+        // Collinear corners are a zero-width quad: still capped and finite.
+        assert_eq!(level_and_probes([8.0, 8.0], [4.0, 4.0], 30, 32.0).1, 32);
+        // 4:1 gets 4 probes.
+        let (level, probes) = level_and_probes([4.0, 0.0], [0.0, 1.0], 30, 32.0);
+        assert_eq!((level, probes), (0, 4));
+    }
+
+    #[test]
+    fn shear_does_not_widen_the_minor_axis() {
+        // A parallelogram 8 texels long and 1 texel across, sheared by 7 texels.
+        let (level, probes) = level_and_probes([8.0, 0.0], [7.0, 1.0], 30, 32.0);
+        assert_eq!((level, probes), (0, 8));
+    }
+
+    #[test]
+    fn non_finite_quads_have_no_footprint() {
+        let mut q = square([0.5, 0.5], 0.01);
+        q[2][1] = f64::NAN;
+        assert_eq!(footprint(&q, (256.0, 128.0), 24, 32.0), None);
+        q[2][1] = f64::INFINITY;
+        assert_eq!(footprint(&q, (256.0, 128.0), 24, 32.0), None);
+        let far = [[1e308, 0.0], [-1e308, 0.0], [1e308, 0.0], [-1e308, 0.0]];
+        assert_eq!(footprint(&far, (256.0, 128.0), 24, 32.0), None);
+    }
+
+    #[test]
+    fn derivatives_make_the_same_parallelogram() {
+        let q = quad_from_derivatives([0.5, 0.25], [0.01, 0.0], [0.0, 0.02]);
+        let (c, a, b) = axes(&q).unwrap();
+        assert_eq!(c, [0.5, 0.25]);
+        assert!((a[0] - 0.01).abs() < 1e-15 && a[1].abs() < 1e-15);
+        assert!(b[0].abs() < 1e-15 && (b[1] - 0.02).abs() < 1e-15);
+    }
+
+    proptest! {
+        #[test]
+        fn exponent_level_is_the_ceiling_of_the_logarithm(extent in 1e-12f64..1e12) {
+            prop_assert_eq!(finest_level_spanning_one_texel(extent), (-extent.log2()).ceil() as i64);
+        }
+
+        #[test]
+        fn level_and_probes_are_in_range(
+            ax in -1e7f64..1e7, ay in -1e7f64..1e7, bx in -1e7f64..1e7, by in -1e7f64..1e7,
+            max_level in 0u32..32, aniso in 1.0f64..64.0,
+        ) {
+            let (level, probes) = level_and_probes([ax, ay], [bx, by], max_level, aniso);
+            prop_assert!(level <= max_level);
+            prop_assert!(probes >= 1 && probes as f64 <= aniso.ceil());
+            // Away from the clamps the widened minor axis spans [1, 2) texels.
+            let major = length([ax, ay]).max(length([bx, by]));
+            let minor = (cross([ax, ay], [bx, by]).abs() / major).max(major / aniso);
+            let at_level = minor * (level as f64).exp2();
+            if level > 0 && level < max_level {
+                prop_assert!((1.0..2.0 + 1e-9).contains(&at_level), "{at_level}");
+            }
+        }
+    }
+}

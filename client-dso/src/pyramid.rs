@@ -1,0 +1,115 @@
+//! A texture's [`Layout`] with its per-level sizes computed once: filters ask
+//! for them on every lookup, and recomputing them there dominated the cost.
+//! Everything else forwards to the layout (the contract's arithmetic).
+
+use vtex_proto::tiling::{Layout, LevelSize, TexelRect, TileSpan, WrapMode};
+
+#[derive(Clone, Copy, Debug)]
+struct Level {
+    size: LevelSize,
+    tiles: (u64, u64),
+    scale: [f64; 2],
+}
+
+#[derive(Clone, Debug)]
+pub struct Pyramid {
+    layout: Layout,
+    levels: Box<[Level]>,
+}
+
+impl Pyramid {
+    pub fn new(layout: Layout) -> Pyramid {
+        let levels = (0..=layout.max_level())
+            .map(|level| {
+                let size = layout.level_size(level);
+                Level {
+                    size,
+                    tiles: layout.level_tiles(level),
+                    scale: [size.width as f64, size.height as f64],
+                }
+            })
+            .collect();
+        Pyramid { layout, levels }
+    }
+
+    pub fn layout(&self) -> &Layout {
+        &self.layout
+    }
+
+    #[inline]
+    fn level(&self, level: u32) -> &Level {
+        // Filters only ask for levels up to max_level; clamp rather than panic.
+        &self.levels[(level as usize).min(self.levels.len() - 1)]
+    }
+
+    #[inline]
+    pub fn level_size(&self, level: u32) -> LevelSize {
+        self.level(level).size
+    }
+
+    #[inline]
+    pub fn level_tiles(&self, level: u32) -> (u64, u64) {
+        self.level(level).tiles
+    }
+
+    /// Texel coordinates at `level` of a texture-space point or vector
+    /// (as [`Layout::uv_to_texel`]).
+    #[inline]
+    pub fn uv_to_texel(&self, level: u32, u: f64, v: f64) -> (f64, f64) {
+        let s = self.level(level).scale;
+        (u * s[0], v * s[1])
+    }
+
+    pub fn max_level(&self) -> u32 {
+        self.layout.max_level()
+    }
+    pub fn tile_size(&self) -> u32 {
+        self.layout.tile_size()
+    }
+    pub fn gutter(&self) -> u32 {
+        self.layout.gutter()
+    }
+    pub fn wrap(&self) -> [WrapMode; 2] {
+        self.layout.wrap()
+    }
+    pub fn tile_side(&self) -> u32 {
+        self.layout.tile_side()
+    }
+    pub fn tile_bytes(&self) -> usize {
+        self.layout.tile_bytes()
+    }
+    #[inline]
+    pub fn tile_origin(&self, x: u64, y: u64) -> (i64, i64) {
+        self.layout.tile_origin(x, y)
+    }
+    #[inline]
+    pub fn wrap_texel(&self, level: u32, i: i64, j: i64) -> Option<(u64, u64)> {
+        self.layout.wrap_texel(level, i, j)
+    }
+    #[inline]
+    pub fn tile_of_texel(&self, i: u64, j: u64) -> ((u64, u64), (u32, u32)) {
+        self.layout.tile_of_texel(i, j)
+    }
+    pub fn tiles_covering(&self, level: u32, rect: TexelRect) -> TileSpan {
+        self.layout.tiles_covering(level, rect)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cached_sizes_equal_the_layout() {
+        let layout = Layout::new(100.0, 300.0, 64, 2, 20, [WrapMode::Clamp; 2]).unwrap();
+        let p = Pyramid::new(layout);
+        for level in 0..=20 {
+            assert_eq!(p.level_size(level), layout.level_size(level));
+            assert_eq!(p.level_tiles(level), layout.level_tiles(level));
+            assert_eq!(
+                p.uv_to_texel(level, 0.3, 0.7),
+                layout.uv_to_texel(level, 0.3, 0.7)
+            );
+        }
+    }
+}

@@ -1,0 +1,350 @@
+//! Where filters read texels from: a [`TileSource`] (tiles of one texture, by
+//! level and index, in the contract's layout) and the rule that decides which
+//! tile a rectangle of texels is read from. Both the batch (to know which
+//! tiles to fetch) and the filters (to read them) use [`plan`], so they agree.
+//!
+//! Nothing here is specific to the daemon: a bitmap pyramid cut into tiles
+//! with gutters is a `TileSource` as well.
+
+use crate::pyramid::Pyramid;
+use vtex_proto::tiling::{TexelRect, WrapMode};
+
+/// Tiles of one texture: `side × side` RGBA8 texels (`side` =
+/// `vtex_proto::tiling::Layout::tile_side`), rows top to bottom, premultiplied alpha.
+pub trait TileSource {
+    /// The texels of tile `(x, y)` of `level`, or `None` when the source does
+    /// not have it (filters then read transparent black).
+    fn tile(&self, level: u32, x: u64, y: u64) -> Option<&[u8]>;
+}
+
+/// How a rectangle of texels is read.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Plan {
+    /// From one tile: texel `(i, j)` of the rectangle is the tile's pixel
+    /// `(i + shift.0 - origin.0, j + shift.1 - origin.1)`, where `origin` is
+    /// the tile's [`Layout::tile_origin`](vtex_proto::tiling::Layout::tile_origin) and `shift` moves a periodic axis
+    /// by whole periods.
+    One { x: u64, y: u64, shift: (i64, i64) },
+    /// Texel by texel, each wrapped and read from the tile whose interior
+    /// holds it (the tiles of [`Layout::tiles_covering`](vtex_proto::tiling::Layout::tiles_covering)).
+    Scattered,
+}
+
+/// Decides how `rect` (texel indices of `level`, possibly outside the level)
+/// is read. Nearly every filter rectangle fits one tile's gutter-extended
+/// pixels; only rectangles wider than about twice the gutter, or far outside
+/// a clamped or black edge, are scattered.
+pub fn plan(layout: &Pyramid, level: u32, rect: TexelRect) -> Plan {
+    let size = layout.level_size(level);
+    let (tiles_x, tiles_y) = layout.level_tiles(level);
+    let [wrap_u, wrap_v] = layout.wrap();
+    let t = layout.tile_size() as i64;
+    let g = layout.gutter() as i64;
+    let x = axis(rect.x0, rect.x1, size.width, tiles_x, t, g, wrap_u);
+    let y = axis(rect.y0, rect.y1, size.height, tiles_y, t, g, wrap_v);
+    match (x, y) {
+        (Some((x, sx)), Some((y, sy))) => Plan::One {
+            x,
+            y,
+            shift: (sx, sy),
+        },
+        _ => Plan::Scattered,
+    }
+}
+
+/// The tile along one axis whose pixels `[x·t − g, (x+1)·t + g)` hold texels
+/// `[i0, i1)` (after moving a periodic axis into the level), and the shift.
+fn axis(
+    i0: i64,
+    i1: i64,
+    n: u64,
+    tiles: u64,
+    t: i64,
+    g: i64,
+    wrap: WrapMode,
+) -> Option<(u64, i64)> {
+    let n = n as i64;
+    let shift = match wrap {
+        WrapMode::Periodic if !(0..n).contains(&i0) => i0.rem_euclid(n) - i0,
+        WrapMode::Periodic | WrapMode::Clamp | WrapMode::Black => 0,
+    };
+    let a = i0.checked_add(shift)?;
+    let b = i1.checked_add(shift)?;
+    let last = tiles as i64 - 1;
+    let first = if t.count_ones() == 1 {
+        a >> t.trailing_zeros()
+    } else {
+        a.div_euclid(t)
+    };
+    let first = first.clamp(0, last);
+    (first..=(first + 1).min(last))
+        .find(|&x| x * t - g <= a && b <= (x + 1) * t + g)
+        .map(|x| (x as u64, shift))
+}
+
+/// Calls `f` with every tile `plan` would read for `rect`.
+pub fn touch(layout: &Pyramid, level: u32, rect: TexelRect, f: &mut impl FnMut(u32, u64, u64)) {
+    match plan(layout, level, rect) {
+        Plan::One { x, y, .. } => f(level, x, y),
+        Plan::Scattered => {
+            for (x, y) in layout.tiles_covering(level, rect).iter() {
+                f(level, x, y);
+            }
+        }
+    }
+}
+
+/// Read access to the texels of one rectangle, resolved once.
+pub struct Window<'a, S: ?Sized> {
+    kind: WindowKind<'a>,
+    layout: &'a Pyramid,
+    level: u32,
+    source: &'a S,
+}
+
+enum WindowKind<'a> {
+    /// Pixel of texel `(i, j)` is at `((j - oy) · side + (i - ox)) · 4`.
+    Tile {
+        texels: &'a [u8],
+        side: usize,
+        ox: i64,
+        oy: i64,
+    },
+    Missing,
+    Scattered,
+}
+
+impl<S: ?Sized> std::fmt::Debug for Window<'_, S> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let kind = match self.kind {
+            WindowKind::Tile { .. } => "tile",
+            WindowKind::Missing => "missing",
+            WindowKind::Scattered => "scattered",
+        };
+        f.debug_struct("Window")
+            .field("kind", &kind)
+            .field("level", &self.level)
+            .finish()
+    }
+}
+
+impl<'a, S: TileSource + ?Sized> Window<'a, S> {
+    /// Resolves the tile(s) that hold `rect` (see [`plan`]).
+    pub fn new(layout: &'a Pyramid, level: u32, rect: TexelRect, source: &'a S) -> Self {
+        Window::planned(layout, level, plan(layout, level, rect), source)
+    }
+
+    /// As [`Window::new`], with the rectangle's [`plan`] already made.
+    pub fn planned(layout: &'a Pyramid, level: u32, plan: Plan, source: &'a S) -> Self {
+        let kind = match plan {
+            Plan::One { x, y, shift } => match source.tile(level, x, y) {
+                Some(texels) if texels.len() >= layout.tile_bytes() => {
+                    let (ox, oy) = layout.tile_origin(x, y);
+                    WindowKind::Tile {
+                        texels,
+                        side: layout.tile_side() as usize,
+                        ox: ox - shift.0,
+                        oy: oy - shift.1,
+                    }
+                }
+                _ => WindowKind::Missing,
+            },
+            Plan::Scattered => WindowKind::Scattered,
+        };
+        Window {
+            kind,
+            layout,
+            level,
+            source,
+        }
+    }
+
+    /// Texel `(i, j)`, which must lie inside the rectangle the window was made
+    /// for (outside it the answer is some texel of the level, or black).
+    #[inline]
+    pub fn texel(&self, i: i64, j: i64) -> [u8; 4] {
+        match self.kind {
+            WindowKind::Tile {
+                texels,
+                side,
+                ox,
+                oy,
+            } => {
+                let (di, dj) = (i.wrapping_sub(ox) as u64, j.wrapping_sub(oy) as u64);
+                if di >= side as u64 || dj >= side as u64 {
+                    return [0; 4];
+                }
+                let at = (dj as usize * side + di as usize) * 4;
+                match texels.get(at..at + 4) {
+                    Some(p) => [p[0], p[1], p[2], p[3]],
+                    None => [0; 4],
+                }
+            }
+            WindowKind::Missing => [0; 4],
+            WindowKind::Scattered => self.scattered(i, j),
+        }
+    }
+
+    #[cold]
+    fn scattered(&self, i: i64, j: i64) -> [u8; 4] {
+        let Some((i, j)) = self.layout.wrap_texel(self.level, i, j) else {
+            return [0; 4];
+        };
+        let ((x, y), (px, py)) = self.layout.tile_of_texel(i, j);
+        let side = self.layout.tile_side() as usize;
+        let at = (py as usize * side + px as usize) * 4;
+        match self
+            .source
+            .tile(self.level, x, y)
+            .and_then(|t| t.get(at..at + 4))
+        {
+            Some(p) => [p[0], p[1], p[2], p[3]],
+            None => [0; 4],
+        }
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use proptest::prelude::*;
+    use std::collections::HashMap;
+    use vtex_proto::tiling::Layout;
+
+    type Texels = &'static [u8];
+
+    /// A texture defined texel by texel, cut into tiles exactly as the
+    /// contract says (gutters and beyond-the-edge pixels wrapped).
+    pub struct Synthetic<F> {
+        pub layout: Layout,
+        pub texel: F,
+        tiles: std::cell::RefCell<HashMap<(u32, u64, u64), Texels>>,
+    }
+
+    impl<F: Fn(u32, u64, u64) -> [u8; 4]> Synthetic<F> {
+        pub fn new(layout: Layout, texel: F) -> Self {
+            Synthetic {
+                layout,
+                texel,
+                tiles: Default::default(),
+            }
+        }
+
+        /// The wrapped texel at index `(i, j)` of `level`.
+        pub fn at(&self, level: u32, i: i64, j: i64) -> [u8; 4] {
+            match self.layout.wrap_texel(level, i, j) {
+                Some((i, j)) => (self.texel)(level, i, j),
+                None => [0; 4],
+            }
+        }
+
+        fn make(&self, level: u32, x: u64, y: u64) -> Vec<u8> {
+            let r = self.layout.tile_texels(x, y);
+            let mut out = Vec::with_capacity(self.layout.tile_bytes());
+            for j in r.y0..r.y1 {
+                for i in r.x0..r.x1 {
+                    out.extend_from_slice(&self.at(level, i, j));
+                }
+            }
+            out
+        }
+    }
+
+    impl<F: Fn(u32, u64, u64) -> [u8; 4]> TileSource for Synthetic<F> {
+        fn tile(&self, level: u32, x: u64, y: u64) -> Option<&[u8]> {
+            if !self.layout.contains(&vtex_proto::tiling::TileKey {
+                texture: 0,
+                level,
+                x,
+                y,
+            }) {
+                return None;
+            }
+            let mut tiles = self.tiles.borrow_mut();
+            let tile = tiles
+                .entry((level, x, y))
+                .or_insert_with(|| Vec::leak(self.make(level, x, y)));
+            Some(*tile)
+        }
+    }
+
+    pub fn hashed_texel(level: u32, i: u64, j: u64) -> [u8; 4] {
+        let h = (i.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ j.wrapping_mul(0xC2B2_AE3D_27D4_EB4F))
+            .wrapping_add(level as u64)
+            .rotate_left(29);
+        let b = h.to_le_bytes();
+        let a = b[3] | 1;
+        [b[0].min(a), b[1].min(a), b[2].min(a), a]
+    }
+
+    const WRAPS: [WrapMode; 3] = [WrapMode::Periodic, WrapMode::Clamp, WrapMode::Black];
+
+    proptest! {
+        /// Reading through a window equals wrapping texel by texel.
+        #[test]
+        fn window_reads_the_wrapped_texel(
+            t in 4u32..40, g in 0u32..4, wu in 0usize..3, wv in 0usize..3, level in 0u32..3,
+            x0 in -80i64..200, y0 in -80i64..200, w in 1i64..12, h in 1i64..12,
+        ) {
+            let layout = Layout::new(200.0, 100.0, t.max(g + 1), g, 4, [WRAPS[wu], WRAPS[wv]]).unwrap();
+            let source = Synthetic::new(layout, hashed_texel);
+            let rect = TexelRect { x0, y0, x1: x0 + w, y1: y0 + h };
+            let pyramid = Pyramid::new(layout);
+            let window = Window::new(&pyramid, level, rect, &source);
+            let mut touched = Vec::new();
+            touch(&pyramid, level, rect, &mut |l, x, y| touched.push((l, x, y)));
+            for j in rect.y0..rect.y1 {
+                for i in rect.x0..rect.x1 {
+                    prop_assert_eq!(window.texel(i, j), source.at(level, i, j), "texel {},{}", i, j);
+                }
+            }
+            // What `touch` lists is all a source needs to have.
+            let only: HashMap<_, _> = touched.iter().map(|&(l, x, y)| ((l, x, y), source.tile(l, x, y).unwrap())).collect();
+            struct Only<'a>(HashMap<(u32, u64, u64), &'a [u8]>);
+            impl TileSource for Only<'_> {
+                fn tile(&self, level: u32, x: u64, y: u64) -> Option<&[u8]> { self.0.get(&(level, x, y)).copied() }
+            }
+            let only = Only(only);
+            let window = Window::new(&pyramid, level, rect, &only);
+            for j in rect.y0..rect.y1 {
+                for i in rect.x0..rect.x1 {
+                    prop_assert_eq!(window.texel(i, j), source.at(level, i, j));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn small_rectangles_read_one_tile() {
+        let layout = Layout::new(
+            4096.0,
+            2048.0,
+            256,
+            4,
+            24,
+            [WrapMode::Periodic, WrapMode::Clamp],
+        )
+        .unwrap();
+        // Anywhere on level 3, including across the u seam and up to the
+        // gutter beyond the clamped v edges, a 5 x 5 rectangle fits one tile.
+        for (x0, y0) in [
+            (0, 0),
+            (254, 254),
+            (2043, 1019),
+            (-4, -4),
+            (2047, 1023),
+            (1000, -3),
+        ] {
+            let rect = TexelRect {
+                x0,
+                y0,
+                x1: x0 + 5,
+                y1: y0 + 5,
+            };
+            assert!(
+                matches!(plan(&Pyramid::new(layout), 3, rect), Plan::One { .. }),
+                "{rect:?}"
+            );
+        }
+    }
+}
