@@ -4,7 +4,8 @@
 //! Layout, one job per file:
 //! - [`config`]: settings and the command line.
 //! - [`store`]: texture names → parsed SVG trees with content-derived ids.
-//! - [`scene`]: a texture's geometry in f64 with a spatial index, built once.
+//! - [`scene`]: a texture's geometry in f64 with a spatial index, built once;
+//!   [`source`] recovers the file's own f64 numbers that usvg holds in f32.
 //! - [`geom`], [`draw`]: clipping to a tile in f64, and drawing with tiny-skia.
 //! - [`raster`]: one tile of one level → premultiplied RGBA8, with wrapped gutters.
 //! - [`cache`]: the shared tile cache (budget, CLOCK eviction, single-flight).
@@ -21,6 +22,7 @@ pub mod geom;
 pub mod raster;
 pub mod scene;
 pub mod service;
+pub mod source;
 pub mod stats;
 pub mod store;
 

@@ -10,9 +10,9 @@
 //! (see `draw`); those are exact at moderate levels only and are counted.
 
 use rstar::{AABB, RTree, primitives::GeomWithData, primitives::Rectangle};
-use usvg::tiny_skia_path::PathSegment;
 
 use crate::geom::Rect;
+use crate::source::SourcePaths;
 
 /// Segments per run of a subpath.
 pub const RUN_SEGMENTS: usize = 16;
@@ -279,18 +279,21 @@ pub struct Scene {
     /// Widest reach of any non-scaling stroke, in texels.
     pub non_scaling_reach: f64,
     pub fallbacks: usize,
+    /// Paths drawn from the file's f64 numbers (the rest from usvg's f32).
+    pub precise_paths: usize,
     /// Largest coordinate magnitude, in canvas units (f32 precision of fallbacks).
     pub extent: f64,
 }
 
 impl Scene {
-    /// Builds the scene of a parsed tree; `non_scaling` says whether a path's
-    /// stroke has `vector-effect="non-scaling-stroke"`.
-    pub fn build(tree: &usvg::Tree, non_scaling: &dyn Fn(&usvg::Path) -> bool) -> Scene {
+    /// Builds the scene of a parsed tree, with the f64 points of its paths
+    /// where `sources` has them.
+    pub fn build(tree: &usvg::Tree, sources: &SourcePaths) -> Scene {
         let mut builder = Builder {
             items: Vec::new(),
             layers: Vec::new(),
-            non_scaling,
+            sources,
+            precise_paths: 0,
         };
         builder.group(tree.root(), Affine::IDENTITY, None);
         let mut entries = Vec::new();
@@ -342,6 +345,7 @@ impl Scene {
             index: RTree::bulk_load(entries),
             non_scaling_reach,
             fallbacks,
+            precise_paths: builder.precise_paths,
             extent,
         }
     }
@@ -363,7 +367,8 @@ impl Scene {
 struct Builder<'a> {
     items: Vec<Item>,
     layers: Vec<Layer>,
-    non_scaling: &'a dyn Fn(&usvg::Path) -> bool,
+    sources: &'a SourcePaths,
+    precise_paths: usize,
 }
 
 impl Builder<'_> {
@@ -428,7 +433,8 @@ impl Builder<'_> {
     }
 
     /// The path as geometry, or `None` where it needs the fallback.
-    fn shape(&self, path: &usvg::Path) -> Option<Shape> {
+    fn shape(&mut self, path: &usvg::Path) -> Option<Shape> {
+        let source = self.sources.find(path.data());
         let transform = Affine::of(path.abs_transform());
         let paint = |p: &usvg::Paint, opacity: usvg::Opacity| match p {
             usvg::Paint::Pattern(_) => None,
@@ -452,7 +458,7 @@ impl Builder<'_> {
         };
         let stroke = match path.stroke() {
             Some(s) => {
-                let non_scaling = (self.non_scaling)(path);
+                let non_scaling = source.is_some_and(|s| s.non_scaling_stroke);
                 // A scaling stroke is widened in canvas space: only under a similarity.
                 let scale = if non_scaling {
                     1.0
@@ -489,7 +495,15 @@ impl Builder<'_> {
             return None;
         }
         let dashed = stroke.as_ref().is_some_and(|s| s.dash.is_some());
-        let subpaths = subpaths(path.data(), &transform, dashed);
+        if source.is_some() {
+            self.precise_paths += 1;
+        }
+        let subpaths = subpaths(
+            path.data(),
+            source.map(|s| s.points.as_slice()),
+            &transform,
+            dashed,
+        );
         Some(Shape {
             subpaths,
             fill,
@@ -501,9 +515,23 @@ impl Builder<'_> {
     }
 }
 
-/// The contours of a path in canvas coordinates (curves as cubics).
-fn subpaths(data: &tiny_skia::Path, transform: &Affine, dashed: bool) -> Vec<Subpath> {
-    let t = |p: tiny_skia::Point| transform.apply(p.x as f64, p.y as f64);
+/// The contours of a path in canvas coordinates (curves as cubics), from the
+/// f64 `precise` points where given (one per point of `data`), else from `data`.
+fn subpaths(
+    data: &tiny_skia::Path,
+    precise: Option<&[[f64; 2]]>,
+    transform: &Affine,
+    dashed: bool,
+) -> Vec<Subpath> {
+    use usvg::tiny_skia_path::PathVerb;
+    let points: Vec<[f64; 2]> = match precise {
+        Some(points) => points.iter().map(|p| transform.apply(p[0], p[1])).collect(),
+        None => data
+            .points()
+            .iter()
+            .map(|p| transform.apply(p.x as f64, p.y as f64))
+            .collect(),
+    };
     let mut out = Vec::new();
     let mut start = [0.0; 2];
     let mut last = [0.0; 2];
@@ -513,33 +541,37 @@ fn subpaths(data: &tiny_skia::Path, transform: &Affine, dashed: bool) -> Vec<Sub
             out.push(Subpath::new(start, std::mem::take(segs), closed, dashed));
         }
     };
-    for segment in data.segments() {
-        match segment {
-            PathSegment::MoveTo(p) => {
+    let mut next = points.iter().copied();
+    // tiny-skia keeps exactly the points its verbs need, and `precise` has as many.
+    let mut take = || next.next().unwrap_or_default();
+    for verb in data.verbs() {
+        match verb {
+            PathVerb::Move => {
                 flush(start, &mut segs, false, &mut out);
-                start = t(p);
+                start = take();
                 last = start;
             }
-            PathSegment::LineTo(p) => {
-                last = t(p);
+            PathVerb::Line => {
+                last = take();
                 segs.push(Seg::Line(last));
             }
-            PathSegment::QuadTo(c, p) => {
-                let (c, p) = (t(c), t(p));
-                let lerp = |a: [f64; 2], b: [f64; 2]| {
+            PathVerb::Quad => {
+                let (c, p) = (take(), take());
+                let two_thirds = |a: [f64; 2], b: [f64; 2]| {
                     [
                         a[0] + (b[0] - a[0]) * 2.0 / 3.0,
                         a[1] + (b[1] - a[1]) * 2.0 / 3.0,
                     ]
                 };
-                segs.push(Seg::Cubic(lerp(last, c), lerp(p, c), p));
+                segs.push(Seg::Cubic(two_thirds(last, c), two_thirds(p, c), p));
                 last = p;
             }
-            PathSegment::CubicTo(c1, c2, p) => {
-                last = t(p);
-                segs.push(Seg::Cubic(t(c1), t(c2), last));
+            PathVerb::Cubic => {
+                let (c1, c2, p) = (take(), take(), take());
+                segs.push(Seg::Cubic(c1, c2, p));
+                last = p;
             }
-            PathSegment::Close => {
+            PathVerb::Close => {
                 if last != start {
                     segs.push(Seg::Line(start));
                 }

@@ -17,6 +17,7 @@ use vtex_proto::tiling::{Layout, LayoutError, WrapMode};
 use crate::config::Config;
 use crate::raster::RASTER_VERSION;
 use crate::scene::Scene;
+use crate::source::{self, SourcePaths};
 
 /// The root attribute naming a texture's default wrap modes, u then v
 /// (`data-vtex-wrap="periodic clamp"`); without it both axes clamp.
@@ -348,14 +349,20 @@ fn parse_file(
         raw
     };
     let text = std::str::from_utf8(&xml).map_err(|e| malformed(format!("not UTF-8: {e}")))?;
-    let doc = roxmltree::Document::parse_with_options(
-        text,
-        roxmltree::ParsingOptions {
+    let parse = |text| {
+        let options = roxmltree::ParsingOptions {
             allow_dtd: true,
             ..Default::default()
-        },
-    )
-    .map_err(|e| malformed(e.to_string()))?;
+        };
+        roxmltree::Document::parse_with_options(text, options).map_err(|e| malformed(e.to_string()))
+    };
+    let first = parse(text)?;
+    // Paths f32 cannot hold are rewritten around an anchor, then parsed again.
+    let recentred = source::recentre(text, &first);
+    let doc = match &recentred {
+        Some(text) => parse(text)?,
+        None => first,
+    };
     let default_wrap = match doc.root_element().attribute(WRAP_ATTRIBUTE) {
         None => [WrapMode::Clamp; 2],
         Some(value) => parse_wrap_attribute(value).ok_or_else(|| {
@@ -366,13 +373,14 @@ fn parse_file(
     };
     let tree =
         usvg::Tree::from_xmltree(&doc, &parse_options()).map_err(|e| malformed(e.to_string()))?;
-    let scene = Scene::build(&tree, &|_| false);
+    let scene = Scene::build(&tree, &SourcePaths::read(&doc));
     let size = tree.size();
     tracing::debug!(
         name,
         width = size.width(),
         height = size.height(),
         items = scene.items.len(),
+        precise_paths = scene.precise_paths,
         "parsed"
     );
     if scene.fallbacks > 0 {
