@@ -45,6 +45,19 @@ pub enum ServerError {
     Transport(#[from] tonic::transport::Error),
 }
 
+/// Accepted connections with Nagle's algorithm off: a tile request is small
+/// and waits for its answer, and batching it costs tens of milliseconds.
+fn incoming(
+    listener: TcpListener,
+) -> impl futures::Stream<Item = std::io::Result<tokio::net::TcpStream>> {
+    use futures::StreamExt;
+    tokio_stream::wrappers::TcpListenerStream::new(listener).map(|stream| {
+        let stream = stream?;
+        stream.set_nodelay(true)?;
+        Ok(stream)
+    })
+}
+
 /// Serves `TextureService` on `listener` until `shutdown` completes, then
 /// finishes the requests in progress and returns.
 pub async fn run(
@@ -84,10 +97,7 @@ pub async fn run(
     );
     tonic::transport::Server::builder()
         .add_service(TextureServiceServer::new(service))
-        .serve_with_incoming_shutdown(
-            tokio_stream::wrappers::TcpListenerStream::new(listener),
-            shutdown,
-        )
+        .serve_with_incoming_shutdown(incoming(listener), shutdown)
         .await?;
     tracing::info!("vtexd stopped");
     Ok(())

@@ -24,7 +24,7 @@ use crate::geom;
 use crate::store::Texture;
 
 /// Bumped whenever the pixels for the same input change: part of every texture id.
-pub const RASTER_VERSION: u32 = 2;
+pub const RASTER_VERSION: u32 = 3;
 
 /// Texels rendered around every window and thrown away: clipping disturbs the
 /// pixels next to a pixmap's edge, and those must not reach a tile.

@@ -5,7 +5,7 @@
 //! them, are kept as geometry: every subpath (ring) in runs of
 //! [`RUN_SEGMENTS`] segments with their bounding boxes, so even the single
 //! land polygon of a world map costs a tile only the runs near it. Anything
-//! else (clip paths, masks, filters, blend modes, patterns, images, text, a
+//! else (clip paths, masks, filters, blend modes, patterns, images, a
 //! stroke under a skewing transform) is kept as a usvg node and drawn by resvg
 //! (see `draw`); those are exact at moderate levels only and are counted.
 
@@ -407,7 +407,12 @@ impl Builder<'_> {
                         None => self.fallback(node, parent, layer),
                     }
                 }
-                usvg::Node::Image(_) | usvg::Node::Text(_) => self.fallback(node, parent, layer),
+                // Text is already converted to paths (in the bundled font).
+                usvg::Node::Text(text) => {
+                    let flat = text.flattened();
+                    self.group(flat, Affine::of(flat.abs_transform()), layer)
+                }
+                usvg::Node::Image(_) => self.fallback(node, parent, layer),
             }
         }
     }

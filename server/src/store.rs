@@ -409,11 +409,35 @@ fn parse_wrap_attribute(value: &str) -> Option<[WrapMode; 2]> {
     }
 }
 
-/// Parsing options: a texture may embed images as data URLs, but may not make
-/// the daemon read files by reference (they could lie outside the root).
+/// The font every texture's text is set in: bundled, so a machine without
+/// fonts renders text the same (DejaVu Sans; licence in `server/fonts`).
+const FONT: &[u8] = include_bytes!("../fonts/DejaVuSans.ttf");
+pub const FONT_FAMILY: &str = "DejaVu Sans";
+
+fn fonts() -> Arc<usvg::fontdb::Database> {
+    static FONTS: std::sync::OnceLock<Arc<usvg::fontdb::Database>> = std::sync::OnceLock::new();
+    FONTS
+        .get_or_init(|| {
+            let mut db = usvg::fontdb::Database::new();
+            db.load_font_data(FONT.to_vec());
+            db.set_serif_family(FONT_FAMILY);
+            db.set_sans_serif_family(FONT_FAMILY);
+            db.set_cursive_family(FONT_FAMILY);
+            db.set_fantasy_family(FONT_FAMILY);
+            db.set_monospace_family(FONT_FAMILY);
+            Arc::new(db)
+        })
+        .clone()
+}
+
+/// Parsing options: text is set in the bundled font whatever family it asks
+/// for; a texture may embed images as data URLs, but may not make the daemon
+/// read files by reference (they could lie outside the root).
 fn parse_options() -> usvg::Options<'static> {
     usvg::Options {
         resources_dir: None,
+        font_family: FONT_FAMILY.to_owned(),
+        fontdb: fonts(),
         image_href_resolver: usvg::ImageHrefResolver {
             resolve_data: usvg::ImageHrefResolver::default_data_resolver(),
             resolve_string: Box::new(|href, _| {

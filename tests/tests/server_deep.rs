@@ -229,3 +229,43 @@ async fn deep_tiles_of_the_world_map_are_whole_and_agree() {
         "ocean at level 24"
     );
 }
+
+/// `vector-effect="non-scaling-stroke"`: the width is texels of the level
+/// being drawn, at every level; a plain stroke scales with the level.
+#[tokio::test]
+async fn non_scaling_strokes_keep_their_width_in_texels() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("svg");
+    let texture = open(&root, "non-scaling.svg", 24).await;
+    for level in [0, 4, 12, 20] {
+        let s = texture.layout.level_size(level).width as f64 / 256.0;
+        // The darkness summed across a row is the stroke's width in texels.
+        let width_at = |x_units: f64, half_window: f64| {
+            let x = x_units * s;
+            let t = texture.layout.tile_size() as f64;
+            let tx = (x / t) as u64;
+            let tile = rasterise_tile(&texture, level, tx, 0).unwrap();
+            let side = texture.layout.tile_side() as usize;
+            let row = texture.layout.gutter() as usize + 7;
+            let ox = texture.layout.tile_origin(tx, 0).0 as f64;
+            (0..side)
+                .filter(|&c| (ox + c as f64 + 0.5 - x).abs() < half_window)
+                .map(|c| 1.0 - tile[(row * side + c) * 4] as f64 / 255.0)
+                .sum::<f64>()
+        };
+        let (fixed, scaled) = (width_at(100.5, 8.0), width_at(180.5, 2.0 * s + 8.0));
+        eprintln!(
+            "level {level}: non-scaling {fixed:.3} texels, scaling {scaled:.3} (expected 2 and {})",
+            2.0 * s
+        );
+        assert!(
+            (fixed - 2.0).abs() < 0.05,
+            "level {level}: non-scaling stroke is {fixed} texels"
+        );
+        if 2.0 * s < 200.0 {
+            assert!(
+                (scaled - 2.0 * s).abs() < 0.05 * s.max(1.0),
+                "level {level}: scaling stroke is {scaled} texels"
+            );
+        }
+    }
+}

@@ -95,3 +95,23 @@ async fn transforms_match_resvg() {
 async fn clip_paths_masks_and_patterns_match_resvg() {
     compare(&corpus(), "clip-mask.svg", 0..=2).await;
 }
+
+/// Text is set in the bundled font and converted to paths, whatever family
+/// it names and whatever fonts the machine has.
+#[tokio::test]
+async fn text_matches_resvg() {
+    let report = compare(&corpus(), "text.svg", 0..=2).await;
+    // Text is drawn at all: a blank rendering would be all white.
+    let store = TextureStore::new(&vtexd::Config::new(corpus())).unwrap();
+    let texture = store.open("text.svg", [None, None]).await.unwrap();
+    let tile = rasterise_tile_with(Renderer::Scene, &texture, 1, 0, 0).unwrap();
+    let side = texture.layout.tile_side();
+    vtex_tests::write_png(
+        &vtex_tests::output_dir().join("text-level1-tile0-0.png"),
+        side,
+        side,
+        &tile,
+    );
+    let dark = tile.chunks(4).filter(|p| p[0] < 128).count();
+    assert!(dark > 2000, "text drawn ({dark} dark pixels); {report:?}");
+}

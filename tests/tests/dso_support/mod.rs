@@ -25,10 +25,6 @@ pub struct ThreadDaemon {
 pub fn test_config() -> vtexd::Config {
     let mut config = vtexd::Config::new(vtex_tests::textures_dir());
     config.raster_threads = 2;
-    // Level 24 tiles near the map's centre currently fail to rasterise
-    // (tiny-skia panics in alpha_runs, or the ocean is dropped); the
-    // client's own deep-level handling is covered down to level 22.
-    config.max_level = 22;
     config
 }
 
