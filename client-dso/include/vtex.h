@@ -103,7 +103,8 @@ typedef struct vtex_texture_info {
 /* Counters of one client (monotonic except the cache_resident_* gauges). */
 typedef struct vtex_stats {
     uint64_t open_calls;      /* Open requests (first bind of a name) */
-    uint64_t get_tiles_calls; /* GetTiles requests: at most one per lookup call */
+    uint64_t get_tiles_calls; /* GetTiles requests: at most one per lookup call
+                                 (two after a daemon restart, see vtex_lookup_quads) */
     uint64_t tiles_fetched;
     uint64_t batches;         /* lookup calls */
     uint64_t lookups;         /* quads looked up */
@@ -164,7 +165,11 @@ vtex_status vtex_texture_describe(const vtex_texture *texture, vtex_texture_info
 
 /* Looks up a batch (e.g. one shading grid): n quads, n RGBA results.
  * A batch costs at most ONE request to the daemon, for the tiles the
- * in-process cache lacks; none when it holds them all.
+ * in-process cache lacks; none when it holds them all. One exception: a
+ * daemon restarted since the bind no longer knows the texture, and the batch
+ * then opens it again and repeats its request once (each within the deadline).
+ * A footprint wider than 4 texture sizes is shrunk to 4 about its centre, and
+ * a centre beyond +-2^20 is moved there: any finite quad takes bounded work.
  * client:  borrowed, must not be NULL.
  * texture: borrowed, must not be NULL; bound on this client.
  * filter:  borrowed, must not be NULL: "point" (also "closest", "nearest"),

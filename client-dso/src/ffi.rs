@@ -363,6 +363,22 @@ pub unsafe extern "C" fn vtex_texture_describe(
     })
 }
 
+/// Runs a lookup; if it fails (or panics), every result is (0,0,0,0), as the
+/// header promises, rather than whatever the caller's buffer held.
+fn zeroed_on_failure(
+    out: &mut [[f32; 4]],
+    lookup: impl FnOnce(&mut [[f32; 4]]) -> Result<()>,
+) -> Result<()> {
+    let outcome = catch_unwind(AssertUnwindSafe(|| lookup(&mut *out)));
+    if !matches!(outcome, Ok(Ok(()))) {
+        out.fill([0.0; 4]);
+    }
+    match outcome {
+        Ok(result) => result,
+        Err(panic) => std::panic::resume_unwind(panic),
+    }
+}
+
 /// # Safety
 /// See `vtex.h`.
 #[unsafe(no_mangle)]
@@ -387,8 +403,9 @@ pub unsafe extern "C" fn vtex_lookup_quads(
                 slice_mut(rgba.cast::<[f32; 4]>(), n, "rgba")?,
             )
         };
-        let filter = Filter::parse(filter)?;
-        client.lookup_into(texture, filter, quads, out)
+        zeroed_on_failure(out, |out| {
+            client.lookup_into(texture, Filter::parse(filter)?, quads, out)
+        })
     })
 }
 
@@ -417,13 +434,15 @@ pub unsafe extern "C" fn vtex_lookup_derivs(
                 slice_mut(rgba.cast::<[f32; 4]>(), n, "rgba")?,
             )
         };
-        let filter = Filter::parse(filter)?;
-        let quads: Vec<Quad> = uv
-            .iter()
-            .zip(derivs)
-            .map(|(p, d)| quad_from_derivatives(*p, [d[0], d[1]], [d[2], d[3]]))
-            .collect();
-        client.lookup_into(texture, filter, &quads, out)
+        zeroed_on_failure(out, |out| {
+            let filter = Filter::parse(filter)?;
+            let quads: Vec<Quad> = uv
+                .iter()
+                .zip(derivs)
+                .map(|(p, d)| quad_from_derivatives(*p, [d[0], d[1]], [d[2], d[3]]))
+                .collect();
+            client.lookup_into(texture, filter, &quads, out)
+        })
     })
 }
 

@@ -121,6 +121,28 @@ fn finest_level_spanning_one_texel(extent: f64) -> i64 {
     1023 - biased
 }
 
+/// Widest footprint, in texture sizes: one wider is shrunk to it, since an
+/// average over many whole textures barely changes, and any wider would let
+/// texel arithmetic overflow (a finite quad of 1e17 texture widths).
+pub const MAX_EXTENT: f64 = 4.0;
+/// A footprint centred farther out than this (in texture sizes) is moved to it.
+pub const CENTER_LIMIT: f64 = (1u64 << 20) as f64;
+
+/// Keeps the arithmetic of every later step finite and its work bounded.
+fn bounded(center: [f64; 2], a: [f64; 2], b: [f64; 2]) -> ([f64; 2], [f64; 2], [f64; 2]) {
+    let widest = length(a).max(length(b));
+    let shrink = if widest > MAX_EXTENT {
+        MAX_EXTENT / widest
+    } else {
+        1.0
+    };
+    (
+        center.map(|c| c.clamp(-CENTER_LIMIT, CENTER_LIMIT)),
+        a.map(|x| x * shrink),
+        b.map(|x| x * shrink),
+    )
+}
+
 /// The footprint of a quad on a texture whose level 0 is `level0_texels`
 /// `(width, height)` texels, or `None` for a quad with a non-finite corner.
 pub fn footprint(
@@ -130,6 +152,7 @@ pub fn footprint(
     max_anisotropy: f64,
 ) -> Option<Footprint> {
     let (center, a, b) = axes(quad)?;
+    let (center, a, b) = bounded(center, a, b);
     let (w, h) = level0_texels;
     let at = [a[0] * w, a[1] * h];
     let bt = [b[0] * w, b[1] * h];

@@ -28,6 +28,9 @@ fn distance_squared(a: [f64; 2], b: [f64; 2]) -> f64 {
 pub struct LevelScale {
     pub sx: f64,
     pub sy: f64,
+    /// The whole level is drawn in this one window, so no other window has
+    /// to agree with it texel for texel.
+    pub single_window: bool,
 }
 
 impl LevelScale {
@@ -150,6 +153,23 @@ fn draw_shape(
     };
     let stroke = |target: &mut PixmapMut| {
         if let Some(style) = &shape.stroke {
+            let width = style.width * stroke_texels_per_unit(style, scale);
+            // Where no neighbour must agree (a level in one window, such as
+            // level 0 of a whole map), a thin stroke is tiny-skia's own
+            // modulated hairline, as resvg draws it: far cheaper than outlines.
+            if width < 1.0 && scale.single_window && shape.anti_alias && style.dash.is_none() {
+                let Some(paint) = paint_of(&style.paint) else {
+                    return;
+                };
+                if let Some(path) = hairline_path(subs, style, scale, window) {
+                    let stroke = tiny_skia::Stroke {
+                        width: width as f32,
+                        ..tiny_skia::Stroke::default()
+                    };
+                    target.stroke_path(&path, &paint, &stroke, Transform::identity(), None);
+                }
+                return;
+            }
             // A stroke thinner than a texel is drawn one texel wide with its
             // opacity scaled by its width, as tiny-skia draws thin strokes.
             let coverage = (style.width * stroke_texels_per_unit(style, scale)).min(1.0) as f32;
@@ -243,6 +263,50 @@ fn outside_on_one_side(r: &Rect, w: &Rect) -> bool {
     r.x1 <= w.x0 || r.x0 >= w.x1 || r.y1 <= w.y0 || r.y0 >= w.y1
 }
 
+/// The path near the window, window-local, for tiny-skia's hairlines.
+fn hairline_path(
+    subs: &[&Subpath],
+    style: &StrokeStyle,
+    scale: LevelScale,
+    window: Rect,
+) -> Option<tiny_skia::Path> {
+    let near = window.expanded(style.reach() * stroke_texels_per_unit(style, scale) + 2.0);
+    let near_canvas = Rect {
+        x0: near.x0 / scale.sx,
+        y0: near.y0 / scale.sy,
+        x1: near.x1 / scale.sx,
+        y1: near.y1 / scale.sy,
+    };
+    let mut path = tiny_skia::PathBuilder::new();
+    let local = |p: Point| ((p.x - window.x0) as f32, (p.y - window.y0) as f32);
+    for sub in subs.iter().filter(|s| s.bbox.intersects(&near_canvas)) {
+        for piece in pieces(sub, scale, &near, &near_canvas, false) {
+            for el in piece.path.elements() {
+                match *el {
+                    PathEl::MoveTo(p) => {
+                        let (x, y) = local(p);
+                        path.move_to(x, y)
+                    }
+                    PathEl::LineTo(p) => {
+                        let (x, y) = local(p);
+                        path.line_to(x, y)
+                    }
+                    PathEl::QuadTo(c, p) => {
+                        let ((cx, cy), (x, y)) = (local(c), local(p));
+                        path.quad_to(cx, cy, x, y)
+                    }
+                    PathEl::CurveTo(c1, c2, p) => {
+                        let ((ax, ay), (bx, by), (x, y)) = (local(c1), local(c2), local(p));
+                        path.cubic_to(ax, ay, bx, by, x, y)
+                    }
+                    PathEl::ClosePath => path.close(),
+                }
+            }
+        }
+    }
+    path.finish()
+}
+
 /// Texels per unit of a stroke's width and dashes at this level.
 fn stroke_texels_per_unit(style: &StrokeStyle, scale: LevelScale) -> f64 {
     if style.non_scaling {
@@ -274,10 +338,13 @@ fn stroke_outline(
         x1: near.x1 / scale.sx,
         y1: near.y1 / scale.sy,
     };
+    // A band drawn for a stroke under a texel: its joins and caps are below
+    // what a faded texel-wide band can show, and round ones cost curves.
+    let thin = style.width * texels_per_unit < 1.0;
     let mut stroke = kurbo::Stroke::new(width)
-        .with_join(style.join)
+        .with_join(if thin { kurbo::Join::Bevel } else { style.join })
         .with_miter_limit(style.miter_limit)
-        .with_caps(style.cap);
+        .with_caps(if thin { kurbo::Cap::Butt } else { style.cap });
     let mut clipper = Clipper::new(window);
     let mut any = false;
     for sub in subs {

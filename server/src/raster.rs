@@ -17,7 +17,7 @@
 use std::ops::Range;
 
 use tiny_skia::{Pixmap, Transform};
-use vtex_proto::tiling::Layout;
+use vtex_proto::tiling::{Layout, LevelSize};
 
 use crate::draw::{self, LevelScale};
 use crate::geom;
@@ -87,13 +87,9 @@ pub fn rasterise_tile_with(
         .collect();
 
     let mut tile = vec![0u8; side as usize * side as usize * 4];
-    let scale = (
-        size.width as f64 / layout.width(),
-        size.height as f64 / layout.height(),
-    );
     for window_y in source_windows(&rows) {
         for window_x in source_windows(&columns) {
-            let window = render_window(renderer, texture, scale, &window_x, &window_y)?;
+            let window = render_window(renderer, texture, size, &window_x, &window_y)?;
             gather(
                 &mut tile, side, &window, &window_x, &window_y, &columns, &rows,
             );
@@ -113,10 +109,15 @@ struct Window {
 fn render_window(
     renderer: Renderer,
     texture: &Texture,
-    scale: (f64, f64),
+    size: LevelSize,
     xs: &Range<u64>,
     ys: &Range<u64>,
 ) -> Result<Window, RasterError> {
+    let scale = (
+        size.width as f64 / texture.layout.width(),
+        size.height as f64 / texture.layout.height(),
+    );
+    let whole_level = *xs == (0..size.width) && *ys == (0..size.height);
     let (x0, y0, x1, y1) = geom::grid_window(
         xs.start as i64,
         ys.start as i64,
@@ -139,6 +140,7 @@ fn render_window(
                 LevelScale {
                     sx: scale.0,
                     sy: scale.1,
+                    single_window: whole_level,
                 },
                 window,
                 &mut pixmap.as_mut(),
@@ -227,14 +229,10 @@ pub fn render_region(
 ) -> Result<Pixmap, RasterError> {
     let layout: &Layout = &texture.layout;
     let size = layout.level_size(level);
-    let scale = (
-        size.width as f64 / layout.width(),
-        size.height as f64 / layout.height(),
-    );
     let window = render_window(
         renderer,
         texture,
-        scale,
+        size,
         &(x0..x0 + w as u64),
         &(y0..y0 + h as u64),
     )?;

@@ -183,6 +183,7 @@ static int mode_errors(const char *endpoint, const char *name) {
     double quad[8] = {0.5, 0.5, 0.51, 0.5, 0.51, 0.51, 0.5, 0.51};
     float rgba[4] = {-1, -1, -1, -1};
     CHECK(vtex_lookup_quads(client, texture, "gaussian", 1, quad, rgba) == VTEX_ERR_UNKNOWN_FILTER, "unknown filter");
+    CHECK(rgba[0] == 0.0f && rgba[1] == 0.0f && rgba[2] == 0.0f && rgba[3] == 0.0f, "a failed lookup writes (0,0,0,0)");
     CHECK(strstr(vtex_last_error(), "gaussian") != NULL, "message: %s", vtex_last_error());
     CHECK(vtex_lookup_quads(client, texture, NULL, 1, quad, rgba) == VTEX_ERR_NULL, "filter NULL");
     CHECK(vtex_lookup_quads(client, NULL, "box", 1, quad, rgba) == VTEX_ERR_NULL, "texture NULL");

@@ -189,9 +189,13 @@ pub(super) fn eval<S: TileSource + ?Sized>(
             }
         }
     }
-    if total.is_nan() || total <= 0.0 {
+    if !total.is_finite() || total <= 0.0 {
         return [0.0; 4];
     }
     let scale = 1.0 / (255.0 * total);
-    sum.map(|s| ((s * scale) as f32).clamp(0.0, 1.0))
+    // NaN (from an overflowing share) must not survive the clamp.
+    sum.map(|s| {
+        let v = (s * scale) as f32;
+        if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) }
+    })
 }

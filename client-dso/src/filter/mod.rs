@@ -239,12 +239,52 @@ mod tests {
 
     const WRAPS: [WrapMode; 3] = [WrapMode::Periodic, WrapMode::Clamp, WrapMode::Black];
 
+    /// Finite quads of any size and place: 1e-300 to 1e300 wide, centred up
+    /// to 1e300 away, up to 1e6 anisotropic.
+    fn extreme_quads() -> impl Strategy<Value = Quad> {
+        (
+            -300.0f64..300.0,
+            -300.0f64..300.0,
+            prop::bool::ANY,
+            -300.0f64..300.0,
+            0.0f64..6.0,
+            0.0f64..std::f64::consts::TAU,
+        )
+            .prop_map(|(log_u, log_v, negative, log_size, log_aniso, angle)| {
+                let sign = if negative { -1.0 } else { 1.0 };
+                let centre = [sign * 10f64.powf(log_u), 10f64.powf(log_v)];
+                let size = 10f64.powf(log_size);
+                let major = size * 10f64.powf(log_aniso);
+                let a = [major * angle.cos(), major * angle.sin()];
+                parallelogram(centre, a, [-size * angle.sin(), size * angle.cos()])
+            })
+    }
+
     proptest! {
         #[test]
         fn every_filter_reads_only_what_it_touches(
             quad in quads(), f in 0usize..3, wu in 0usize..3, wv in 0usize..3,
         ) {
             touch_covers_eval(Filter::ALL[f], world([WRAPS[wu], WRAPS[wv]]), quad)?;
+        }
+
+        /// Any finite quad gives a finite, premultiplied result in [0,1] and
+        /// reads only the tiles it lists.
+        #[test]
+        fn extreme_quads_stay_finite_and_bounded(
+            quad in extreme_quads(), f in 0usize..3, wu in 0usize..3, wv in 0usize..3,
+        ) {
+            let layout = world([WRAPS[wu], WRAPS[wv]]);
+            let source = Synthetic::new(layout, hashed_texel);
+            let fp = footprint::footprint(&quad, level0(&layout), layout.max_level(), 32.0).unwrap();
+            let got = Filter::ALL[f].eval(&fp, &Pyramid::new(layout), &source, &mut Scratch::default());
+            for c in 0..4 {
+                prop_assert!(got[c].is_finite() && (0.0..=1.0).contains(&got[c]), "{:?} {quad:?}: {got:?}", Filter::ALL[f]);
+            }
+            for c in 0..3 {
+                prop_assert!(got[c] <= got[3] + 1e-6, "premultiplied: {got:?}");
+            }
+            touch_covers_eval(Filter::ALL[f], layout, quad)?;
         }
 
         /// On a texture of one colour every filter returns that colour, at

@@ -118,6 +118,7 @@ pub fn cdylib_dir() -> PathBuf {
     let profile = profile_dir();
     for dir in [profile.join("deps"), profile.clone()] {
         if dir.join("libvtex_client.so").is_file() {
+            assert_fresh(&dir.join("libvtex_client.so"), &profile.join("deps"));
             return dir;
         }
     }
@@ -126,6 +127,32 @@ pub fn cdylib_dir() -> PathBuf {
          (cargo build -p vtex-client) before running the C-ABI tests",
         profile.display()
     );
+}
+
+/// The .so has one name for every build of the crate, so an older build can
+/// be left beside a newer rlib: refuse to test C against stale code.
+fn assert_fresh(so: &Path, deps: &Path) {
+    let modified = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
+    let newest_rlib = std::fs::read_dir(deps)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with("libvtex_client-") && n.ends_with(".rlib"))
+        })
+        .filter_map(|p| modified(&p))
+        .max();
+    if let (Some(so_time), Some(rlib_time)) = (modified(so), newest_rlib) {
+        assert!(
+            so_time + std::time::Duration::from_secs(60) >= rlib_time,
+            "{} is older than the client's rlib: run `cargo build -p vtex-client` (or the whole \
+             `cargo test --workspace --all-targets`) so the C tests load the current code",
+            so.display()
+        );
+    }
 }
 
 pub fn repo_root() -> PathBuf {
