@@ -271,6 +271,10 @@ pub struct Layer {
 
 type Entry = GeomWithData<Rectangle<[f64; 2]>, (u32, u32)>;
 
+fn entry(b: Rect, data: (u32, u32)) -> Entry {
+    Entry::new(Rectangle::from_corners([b.x0, b.y0], [b.x1, b.y1]), data)
+}
+
 #[derive(Debug)]
 pub struct Scene {
     pub items: Vec<Item>,
@@ -281,8 +285,6 @@ pub struct Scene {
     pub fallbacks: usize,
     /// Paths drawn from the file's f64 numbers (the rest from usvg's f32).
     pub precise_paths: usize,
-    /// Largest coordinate magnitude, in canvas units (f32 precision of fallbacks).
-    pub extent: f64,
 }
 
 impl Scene {
@@ -298,7 +300,6 @@ impl Scene {
         builder.group(tree.root(), Affine::IDENTITY, None);
         let mut entries = Vec::new();
         let mut non_scaling_reach: f64 = 0.0;
-        let mut extent: f64 = 0.0;
         let mut fallbacks = 0;
         for (i, item) in builder.items.iter().enumerate() {
             match &item.drawing {
@@ -312,30 +313,12 @@ impl Scene {
                         None => 0.0,
                     };
                     for (j, sub) in shape.subpaths.iter().enumerate() {
-                        let b = sub.bbox.expanded(reach);
-                        extent = extent
-                            .max(b.x0.abs())
-                            .max(b.x1.abs())
-                            .max(b.y0.abs())
-                            .max(b.y1.abs());
-                        entries.push(Entry::new(
-                            Rectangle::from_corners([b.x0, b.y0], [b.x1, b.y1]),
-                            (i as u32, j as u32),
-                        ));
+                        entries.push(entry(sub.bbox.expanded(reach), (i as u32, j as u32)));
                     }
                 }
                 Drawing::Fallback(f) => {
                     fallbacks += 1;
-                    let b = f.layer_box;
-                    extent = extent
-                        .max(b.x0.abs())
-                        .max(b.x1.abs())
-                        .max(b.y0.abs())
-                        .max(b.y1.abs());
-                    entries.push(Entry::new(
-                        Rectangle::from_corners([b.x0, b.y0], [b.x1, b.y1]),
-                        (i as u32, 0),
-                    ));
+                    entries.push(entry(f.layer_box, (i as u32, 0)));
                 }
             }
         }
@@ -346,7 +329,6 @@ impl Scene {
             non_scaling_reach,
             fallbacks,
             precise_paths: builder.precise_paths,
-            extent,
         }
     }
 
