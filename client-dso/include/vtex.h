@@ -168,6 +168,8 @@ vtex_status vtex_texture_describe(const vtex_texture *texture, vtex_texture_info
  * in-process cache lacks; none when it holds them all. One exception: a
  * daemon restarted since the bind no longer knows the texture, and the batch
  * then opens it again and repeats its request once (each within the deadline).
+ * A batch whose quads need more than 65,536 distinct tiles it lacks fails with
+ * VTEX_ERR_SERVER (the daemon's limit per request): split such batches.
  * A footprint wider than 4 texture sizes is shrunk to 4 about its centre, and
  * a centre beyond +-2^20 is moved there: any finite quad takes bounded work.
  * client:  borrowed, must not be NULL.

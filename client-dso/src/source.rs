@@ -7,7 +7,7 @@
 //! with gutters is a `TileSource` as well.
 
 use crate::pyramid::Pyramid;
-use vtex_proto::tiling::{TexelRect, WrapMode};
+use vtex_proto::tiling::{self, TexelRect};
 
 /// Tiles of one texture: `side × side` RGBA8 texels (`side` =
 /// `vtex_proto::tiling::Layout::tile_side`), rows top to bottom, premultiplied alpha.
@@ -40,8 +40,8 @@ pub fn plan(layout: &Pyramid, level: u32, rect: TexelRect) -> Plan {
     let [wrap_u, wrap_v] = layout.wrap();
     let t = layout.tile_size() as i64;
     let g = layout.gutter() as i64;
-    let x = axis(rect.x0, rect.x1, size.width, tiles_x, t, g, wrap_u);
-    let y = axis(rect.y0, rect.y1, size.height, tiles_y, t, g, wrap_v);
+    let x = tiling::tile_holding(rect.x0, rect.x1, size.width, tiles_x, t, g, wrap_u);
+    let y = tiling::tile_holding(rect.y0, rect.y1, size.height, tiles_y, t, g, wrap_v);
     match (x, y) {
         (Some((x, sx)), Some((y, sy))) => Plan::One {
             x,
@@ -50,36 +50,6 @@ pub fn plan(layout: &Pyramid, level: u32, rect: TexelRect) -> Plan {
         },
         _ => Plan::Scattered,
     }
-}
-
-/// The tile along one axis whose pixels `[x·t − g, (x+1)·t + g)` hold texels
-/// `[i0, i1)` (after moving a periodic axis into the level), and the shift.
-fn axis(
-    i0: i64,
-    i1: i64,
-    n: u64,
-    tiles: u64,
-    t: i64,
-    g: i64,
-    wrap: WrapMode,
-) -> Option<(u64, i64)> {
-    let n = n as i64;
-    let shift = match wrap {
-        WrapMode::Periodic if !(0..n).contains(&i0) => i0.rem_euclid(n) - i0,
-        WrapMode::Periodic | WrapMode::Clamp | WrapMode::Black => 0,
-    };
-    let a = i0.checked_add(shift)?;
-    let b = i1.checked_add(shift)?;
-    let last = tiles as i64 - 1;
-    let first = if t.count_ones() == 1 {
-        a >> t.trailing_zeros()
-    } else {
-        a.div_euclid(t)
-    };
-    let first = first.clamp(0, last);
-    (first..=(first + 1).min(last))
-        .find(|&x| x * t - g <= a && b <= (x + 1) * t + g)
-        .map(|x| (x as u64, shift))
 }
 
 /// Calls `f` with every tile `plan` would read for `rect`.
@@ -209,7 +179,7 @@ pub(crate) mod tests {
     use super::*;
     use proptest::prelude::*;
     use std::collections::HashMap;
-    use vtex_proto::tiling::Layout;
+    use vtex_proto::tiling::{Layout, WrapMode};
 
     type Texels = &'static [u8];
 

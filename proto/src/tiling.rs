@@ -318,6 +318,40 @@ impl Layout {
     }
 }
 
+/// The tile along one axis of `n` texels (`tiles` tiles of `t`, gutter `g`)
+/// whose pixels `[x·t − g, (x+1)·t + g)` hold all of texels `[i0, i1)`, with
+/// the shift (a multiple of `n`) that moves a periodic axis's indices into the
+/// level first; `None` when no single tile holds them. Takes the level's sizes
+/// as numbers so a caller on a hot path can keep them.
+#[inline]
+pub fn tile_holding(
+    i0: i64,
+    i1: i64,
+    n: u64,
+    tiles: u64,
+    t: i64,
+    g: i64,
+    wrap: WrapMode,
+) -> Option<(u64, i64)> {
+    let n = n as i64;
+    let shift = match wrap {
+        WrapMode::Periodic if !(0..n).contains(&i0) => i0.checked_rem_euclid(n)?.checked_sub(i0)?,
+        WrapMode::Periodic | WrapMode::Clamp | WrapMode::Black => 0,
+    };
+    let a = i0.checked_add(shift)?;
+    let b = i1.checked_add(shift)?;
+    let last = tiles as i64 - 1;
+    let first = if t.count_ones() == 1 {
+        a >> t.trailing_zeros()
+    } else {
+        a.div_euclid(t)
+    };
+    let first = first.clamp(0, last);
+    (first..=(first + 1).min(last))
+        .find(|&x| x * t - g <= a && b <= (x + 1) * t + g)
+        .map(|x| (x as u64, shift))
+}
+
 /// Up to two ranges of tile indices along one axis.
 #[derive(Clone, Debug, PartialEq, Eq, Default)]
 pub struct AxisTiles {
@@ -665,6 +699,30 @@ mod tests {
             prop_assert!(r.x0 + g <= i as i64 && (i as i64) < r.x1 - g);
             let uv = layout.tile_uv_rect(level, tx, ty);
             prop_assert!(uv.u0 <= u && u < uv.u1 && uv.v0 <= v && v < uv.v1);
+        }
+
+        #[test]
+        fn tile_holding_matches_naive(
+            i0 in -3000i64..3000, len in 1i64..20, t_log in 3u32..9, g in 0i64..6,
+            n in 1u64..3000, w in 0usize..3,
+        ) {
+            let t = 1i64 << t_log;
+            let tiles = n.div_ceil(t as u64);
+            let i1 = i0 + len;
+            let got = tile_holding(i0, i1, n, tiles, t, g, WRAPS[w]);
+            // Naive: is there any tile at all whose pixels hold the range?
+            let shift = if WRAPS[w] == WrapMode::Periodic && !(0..n as i64).contains(&i0) {
+                i0.rem_euclid(n as i64) - i0
+            } else {
+                0
+            };
+            let holds = |x: i64| x * t - g <= i0 + shift && i1 + shift <= (x + 1) * t + g;
+            let any = (0..tiles as i64).any(holds);
+            prop_assert_eq!(got.is_some(), any);
+            if let Some((x, s)) = got {
+                prop_assert_eq!(s, shift);
+                prop_assert!(holds(x as i64) && x < tiles);
+            }
         }
 
         #[test]
