@@ -182,17 +182,29 @@ impl Client {
             .map_err(|e| Error::InvalidArgument(format!("endpoint {endpoint:?}: {e}")))?
             .connect_timeout(deadline)
             .tcp_nodelay(true);
-        let channel = runtime
+        let started = std::time::Instant::now();
+        let connected = runtime
             .block_on(async { tokio::time::timeout(deadline, target.connect()).await })
             .map_err(|_| Error::Deadline {
                 what: "connect",
                 endpoint: endpoint.clone(),
                 deadline,
-            })?
-            .map_err(|e| Error::Connect {
-                endpoint: endpoint.clone(),
-                reason: chain(&e),
-            })?;
+            })
+            .and_then(|result| {
+                result.map_err(|e| Error::Connect {
+                    endpoint: endpoint.clone(),
+                    reason: chain(&e),
+                })
+            });
+        let channel = match connected {
+            Ok(channel) => channel,
+            Err(e) => {
+                // A plain drop would wait for a name lookup still running on
+                // the blocking pool; wait at most what is left of the deadline.
+                runtime.shutdown_timeout(deadline.saturating_sub(started.elapsed()));
+                return Err(e);
+            }
+        };
         let rpc = TextureServiceClient::new(channel).max_decoding_message_size(MAX_MESSAGE_BYTES);
         Ok(Client {
             owner: std::process::id(),
