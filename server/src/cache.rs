@@ -22,7 +22,7 @@ use dashmap::mapref::entry::Entry;
 use tokio::sync::{Semaphore, watch};
 use vtex_proto::tiling::TileKey;
 
-use crate::raster::{RasterError, rasterise_tile};
+use crate::raster::{RasterError, rasterise_tile_counting_fallbacks};
 use crate::stats::Stats;
 use crate::store::Texture;
 
@@ -157,10 +157,17 @@ impl TileCache {
                 let started = Instant::now();
                 let job = tokio::task::spawn_blocking(move || {
                     let _permit = permit;
-                    rasterise_tile(&texture, key.level, key.x, key.y)
+                    rasterise_tile_counting_fallbacks(&texture, key.level, key.x, key.y)
                 });
                 let outcome = match job.await {
-                    Ok(result) => result.map(Bytes::from).map_err(TileError::from),
+                    Ok(Ok((rgba, fallbacks))) => {
+                        if fallbacks > 0 {
+                            self.stats.fallback_draws.add(fallbacks as u64);
+                            tracing::debug!(?key, fallbacks, "parts drawn by resvg");
+                        }
+                        Ok(Bytes::from(rgba))
+                    }
+                    Ok(Err(e)) => Err(TileError::from(e)),
                     Err(join) => Err(TileError::Crashed(join.to_string())),
                 };
                 self.stats

@@ -66,6 +66,27 @@ pub fn rasterise_tile_with(
     x: u64,
     y: u64,
 ) -> Result<Vec<u8>, RasterError> {
+    rasterise(renderer, texture, level, x, y).map(|(tile, _)| tile)
+}
+
+/// [`rasterise_tile`], and how many parts of the tile resvg drew (exact at
+/// moderate levels only), for the daemon's counters.
+pub fn rasterise_tile_counting_fallbacks(
+    texture: &Texture,
+    level: u32,
+    x: u64,
+    y: u64,
+) -> Result<(Vec<u8>, usize), RasterError> {
+    rasterise(Renderer::Scene, texture, level, x, y)
+}
+
+fn rasterise(
+    renderer: Renderer,
+    texture: &Texture,
+    level: u32,
+    x: u64,
+    y: u64,
+) -> Result<(Vec<u8>, usize), RasterError> {
     let layout = &texture.layout;
     if !layout.contains(&vtex_proto::tiling::TileKey {
         texture: texture.id,
@@ -87,15 +108,17 @@ pub fn rasterise_tile_with(
         .collect();
 
     let mut tile = vec![0u8; side as usize * side as usize * 4];
+    let mut fallbacks = 0;
     for window_y in source_windows(&rows) {
         for window_x in source_windows(&columns) {
             let window = render_window(renderer, texture, size, &window_x, &window_y)?;
+            fallbacks += window.fallbacks;
             gather(
                 &mut tile, side, &window, &window_x, &window_y, &columns, &rows,
             );
         }
     }
-    Ok(tile)
+    Ok((tile, fallbacks))
 }
 
 /// The rendering of a grid-aligned rectangle of texels that holds a window.
@@ -103,6 +126,8 @@ struct Window {
     pixmap: Pixmap,
     /// Level texel of the pixmap's first pixel.
     origin: (i64, i64),
+    /// Parts drawn by resvg.
+    fallbacks: usize,
 }
 
 /// Renders the texels `xs × ys` of a level, with a margin around them.
@@ -127,7 +152,7 @@ fn render_window(
     );
     let (w, h) = ((x1 - x0) as u32, (y1 - y0) as u32);
     let mut pixmap = Pixmap::new(w, h).ok_or(RasterError::Allocation(w, h))?;
-    match renderer {
+    let fallbacks = match renderer {
         Renderer::Scene => {
             let window = geom::Rect {
                 x0: x0 as f64,
@@ -144,7 +169,8 @@ fn render_window(
                 },
                 window,
                 &mut pixmap.as_mut(),
-            );
+            )
+            .fallbacks
         }
         Renderer::Resvg => {
             let transform = Transform::from_row(
@@ -156,11 +182,13 @@ fn render_window(
                 -(y0 as f64) as f32,
             );
             resvg::render(&texture.tree, transform, &mut pixmap.as_mut());
+            0
         }
-    }
+    };
     Ok(Window {
         pixmap,
         origin: (x0, y0),
+        fallbacks,
     })
 }
 

@@ -39,6 +39,7 @@ pub struct Stats {
     pub raster_errors: Counter,
     pub in_flight: Counter,
     pub raster_micros: Counter,
+    pub fallback_draws: Counter,
 }
 
 impl Stats {
@@ -58,6 +59,7 @@ impl Stats {
             raster_errors: self.raster_errors.get(),
             in_flight: self.in_flight.get(),
             raster_micros: self.raster_micros.get(),
+            fallback_draws: self.fallback_draws.get(),
             ..StatsReply::default()
         }
     }

@@ -493,3 +493,30 @@ fn replace_file(path: &Path, content: &str) {
     std::fs::write(&temporary, content).unwrap();
     std::fs::rename(&temporary, path).unwrap();
 }
+
+/// Parts the f64 scene hands to resvg are counted, so a deep tile that
+/// needed one is never silently imprecise; the world map needs none.
+#[tokio::test]
+async fn fallback_draws_are_counted() {
+    let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("svg");
+    let daemon = Daemon::start(vtexd::Config::new(&corpus)).await;
+    let mut client = daemon.client().await;
+    let masked = open(&mut client, "clip-mask.svg").await.unwrap();
+    get_tiles(&mut client, &[key(&masked, 0, 0, 0)])
+        .await
+        .unwrap();
+    let after_mask = stats(&mut client).await.fallback_draws;
+    assert!(
+        after_mask >= 2,
+        "the clip path group and the masked group: {after_mask}"
+    );
+    let plain = open(&mut client, "fills.svg").await.unwrap();
+    get_tiles(&mut client, &[key(&plain, 2, 1, 1)])
+        .await
+        .unwrap();
+    assert_eq!(
+        stats(&mut client).await.fallback_draws,
+        after_mask,
+        "plain fills need no fallback"
+    );
+}
