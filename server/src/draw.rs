@@ -37,6 +37,15 @@ impl LevelScale {
     fn uniform(&self) -> f64 {
         (self.sx * self.sy).sqrt()
     }
+    /// A rectangle of level texels in canvas units.
+    fn to_canvas(&self, r: Rect) -> Rect {
+        Rect {
+            x0: r.x0 / self.sx,
+            y0: r.y0 / self.sy,
+            x1: r.x1 / self.sx,
+            y1: r.y1 / self.sy,
+        }
+    }
     fn texel(&self, p: [f64; 2]) -> [f64; 2] {
         [p[0] * self.sx, p[1] * self.sy]
     }
@@ -59,12 +68,7 @@ pub fn draw_window(
 ) -> DrawStats {
     let mut stats = DrawStats::default();
     let reach = scene.non_scaling_reach;
-    let query = Rect {
-        x0: (window.x0 - reach) / scale.sx,
-        y0: (window.y0 - reach) / scale.sy,
-        x1: (window.x1 + reach) / scale.sx,
-        y1: (window.y1 + reach) / scale.sy,
-    };
+    let query = scale.to_canvas(window.expanded(reach));
     let hits = scene.query(query);
     let mut layers = LayerStack::default();
     let mut i = 0;
@@ -203,12 +207,7 @@ fn draw_shape(
 /// The rings of a fill, clipped to the window. Runs lying on one side
 /// outside it are reduced to their last point.
 fn fill_outline(subs: &[&Subpath], scale: LevelScale, window: Rect) -> Option<tiny_skia::Path> {
-    let canvas_window = Rect {
-        x0: window.x0 / scale.sx,
-        y0: window.y0 / scale.sy,
-        x1: window.x1 / scale.sx,
-        y1: window.y1 / scale.sy,
-    };
+    let canvas_window = scale.to_canvas(window);
     let mut clipper = Clipper::new(window);
     let mut any = false;
     for sub in subs {
@@ -271,12 +270,7 @@ fn hairline_path(
     window: Rect,
 ) -> Option<tiny_skia::Path> {
     let near = window.expanded(style.reach() * stroke_texels_per_unit(style, scale) + 2.0);
-    let near_canvas = Rect {
-        x0: near.x0 / scale.sx,
-        y0: near.y0 / scale.sy,
-        x1: near.x1 / scale.sx,
-        y1: near.y1 / scale.sy,
-    };
+    let near_canvas = scale.to_canvas(near);
     let mut path = tiny_skia::PathBuilder::new();
     let local = |p: Point| ((p.x - window.x0) as f32, (p.y - window.y0) as f32);
     for sub in subs.iter().filter(|s| s.bbox.intersects(&near_canvas)) {
@@ -332,12 +326,7 @@ fn stroke_outline(
     // farther than the stroke reaches, so caps there cannot show.
     let reach = style.reach() * texels_per_unit + 1.0;
     let near = window.expanded(reach);
-    let near_canvas = Rect {
-        x0: near.x0 / scale.sx,
-        y0: near.y0 / scale.sy,
-        x1: near.x1 / scale.sx,
-        y1: near.y1 / scale.sy,
-    };
+    let near_canvas = scale.to_canvas(near);
     // A band drawn for a stroke under a texel: its joins and caps are below
     // what a faded texel-wide band can show, and round ones cost curves.
     let thin = style.width * texels_per_unit < 1.0;
