@@ -1,6 +1,8 @@
 //! Support code of the benchmarks: the bundled textures and places on the map.
 #![forbid(unsafe_code)]
 
+pub mod plot;
+
 use std::sync::Arc;
 
 use vtex_proto::tiling::Layout;

@@ -11,7 +11,7 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use vtex_client::batch;
 use vtex_client::cache::{Tile, TileCache};
 use vtex_client::tiling::{Layout, TileKey, WrapMode};
-use vtex_client::{Client, Error, Filter, Options, Quad, Texture};
+use vtex_client::{Client, Error, Filter, Options, Quad, Settings, Texture};
 
 /// A 16 x 16 grid of micropolygons `size` texels of `level` across (with an
 /// anisotropy of `stretch` along u), starting at texel (i0, j0).
@@ -78,8 +78,8 @@ fn level0(layout: &Layout) -> (f64, f64) {
     (s.width as f64, s.height as f64)
 }
 
-fn l1_hits(c: &mut Criterion) {
-    let layout = Layout::new(
+fn world_layout() -> Layout {
+    Layout::new(
         4096.0,
         2048.0,
         256,
@@ -87,37 +87,97 @@ fn l1_hits(c: &mut Criterion) {
         22,
         [WrapMode::Periodic, WrapMode::Clamp],
     )
+    .unwrap()
+}
+
+fn run_batch(
+    texture: &Texture,
+    settings: &Settings,
+    quads: &[Quad],
+    out: &mut [[f32; 4]],
+    cache: &TileCache,
+) {
+    let outcome = batch::run(texture, settings, black_box(quads), out, cache, |_| {
+        Err(Error::Internal("the L1 holds every tile".into()))
+    })
     .unwrap();
+    black_box(outcome);
+}
+
+fn l1_hits(c: &mut Criterion) {
+    let layout = world_layout();
     let texture = Texture::new(1, "bench", layout);
     let mut group = c.benchmark_group("l1_hit_batch_of_256");
     group.throughput(Throughput::Elements(256));
     let cases = [
         ("point", Filter::Point, 1.0),
         ("bilinear", Filter::Bilinear, 1.0),
+        ("trilinear", Filter::Trilinear, 1.0),
         ("box", Filter::Box, 1.0),
+        ("gaussian", Filter::Gaussian, 1.0),
         ("box_aniso8", Filter::Box, 8.0),
+        ("gaussian_aniso8", Filter::Gaussian, 8.0),
     ];
     for (name, filter, stretch) in cases {
-        // Level 6, one-texel micropolygons inside tile (3, 3) (aniso: 8 x 1).
-        let quads = grid(&layout, 6, 800.5, 810.25, 1.0, stretch);
+        // Level 6, micropolygons 1.3 texels across (trilinear blends levels
+        // 6 and 7) inside tile (3, 3) (aniso: stretched along u).
+        let quads = grid(&layout, 6, 800.5, 810.25, 1.3, stretch);
         let cache = filled_cache(&texture, filter, &quads);
         let mut out = vec![[0.0f32; 4]; quads.len()];
+        let settings = Settings::new(filter);
         group.bench_function(name, |b| {
-            b.iter(|| {
-                let outcome = batch::run(
-                    &texture,
-                    filter,
-                    32.0,
-                    black_box(&quads),
-                    &mut out,
-                    &cache,
-                    |_| Err(Error::Internal("the L1 holds every tile".into())),
-                )
-                .unwrap();
-                black_box(outcome);
-            })
+            b.iter(|| run_batch(&texture, &settings, &quads, &mut out, &cache))
         });
     }
+    group.finish();
+}
+
+/// Random bilinear lookups over ~360 MB of L1 tiles (1,280 tiles of level 6),
+/// 64 different batches of 256 taken in turn.
+fn l1_hits_incoherent(c: &mut Criterion) {
+    let layout = world_layout();
+    let texture = Texture::new(1, "bench", layout);
+    let mut state = 0x9E37_79B9_7F4A_7C15u64;
+    let mut random = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let size = layout.level_size(6);
+    let (w, h) = (size.width as f64, size.height as f64);
+    let (span_x, span_y) = (40.0 * 256.0, 32.0 * 256.0);
+    let batches: Vec<Vec<Quad>> = (0..64)
+        .map(|_| {
+            (0..256)
+                .map(|_| {
+                    let (x, y) = (
+                        random() * (span_x - 2.0) + 1.0,
+                        random() * (span_y - 2.0) + 1.0,
+                    );
+                    [
+                        [x / w, y / h],
+                        [(x + 1.0) / w, y / h],
+                        [(x + 1.0) / w, (y + 1.0) / h],
+                        [x / w, (y + 1.0) / h],
+                    ]
+                })
+                .collect()
+        })
+        .collect();
+    let all: Vec<Quad> = batches.iter().flatten().copied().collect();
+    let cache = filled_cache(&texture, Filter::Bilinear, &all);
+    let mut out = vec![[0.0f32; 4]; 256];
+    let settings = Settings::new(Filter::Bilinear);
+    let mut group = c.benchmark_group("l1_hit_incoherent_batch_of_256");
+    group.throughput(Throughput::Elements(256));
+    let mut next = 0;
+    group.bench_function("bilinear_over_360MB", |b| {
+        b.iter(|| {
+            next = (next + 1) % batches.len();
+            run_batch(&texture, &settings, &batches[next], &mut out, &cache)
+        })
+    });
     group.finish();
 }
 
@@ -177,5 +237,5 @@ fn l1_miss(c: &mut Criterion) {
     );
 }
 
-criterion_group!(benches, l1_hits, l1_miss);
+criterion_group!(benches, l1_hits, l1_hits_incoherent, l1_miss);
 criterion_main!(benches);

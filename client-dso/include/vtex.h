@@ -7,9 +7,13 @@
  * right, v downward, [0,1]^2 over the texture; outside it the texture's wrap
  * modes apply) and a filter name; the answer is one RGBA value per quad.
  *
- * Results: premultiplied alpha, colour channels sRGB-ENCODED (filtering is
- * done on the encoded values, as the tiles store them), each in [0,1], as
- * four floats R G B A per lookup.
+ * Results: four floats R G B A per lookup, each finite and in [0,1], with
+ * alpha PREMULTIPLIED (no colour channel exceeds alpha). Colour is LINEAR
+ * light by default: texels (sRGB-encoded in the tiles) are decoded before
+ * filtering, so averages are averages of light; vtex_lookup_options.output
+ * = VTEX_OUTPUT_ENCODED returns sRGB-encoded colour instead (still
+ * premultiplied: the encoded value of the unpremultiplied colour, times
+ * alpha). A lookup whose input has a NaN or an infinity returns (0,0,0,0).
  *
  * Errors: every function that can fail returns a vtex_status; VTEX_OK (0) is
  * success. After a failure, vtex_last_error() describes it, for the calling
@@ -44,7 +48,7 @@ extern "C" {
 #endif
 
 /* The version of this interface; vtex_abi_version() returns the library's. */
-#define VTEX_ABI_VERSION 1u
+#define VTEX_ABI_VERSION 2u /* 2: linear-light results, lookup options */
 
 /* Status codes. */
 typedef int32_t vtex_status;
@@ -85,9 +89,32 @@ typedef struct vtex_options {
     uint64_t cache_bytes;  /* budget of the in-process tile cache, shared by all
                               threads of the client; default 256 MiB. Tiles in
                               use by running lookups may exceed it briefly. */
-    double max_anisotropy; /* cap on a footprint's major/minor ratio (values
-                              below 1 or not finite: the default, 32) */
+    double max_anisotropy; /* default cap on a footprint's major/minor ratio
+                              (values below 1 or not finite: 32; above 64:
+                              64) */
 } vtex_options;
+
+/* What a lookup returns (vtex_lookup_options.output). */
+enum {
+    VTEX_OUTPUT_LINEAR = 0, /* linear-light colour, premultiplied (default) */
+    VTEX_OUTPUT_ENCODED = 1 /* sRGB-encoded colour, premultiplied */
+};
+
+/* Options of one lookup call. Initialise with vtex_lookup_options_default,
+ * then change fields. Plain data, owned by the caller, only read during the
+ * call. */
+typedef struct vtex_lookup_options {
+    uint32_t struct_size;  /* sizeof(vtex_lookup_options): set by the default */
+    int32_t output;        /* VTEX_OUTPUT_*; default VTEX_OUTPUT_LINEAR */
+    double width;          /* multiplies each quad about its centre: > 1 blurs,
+                              < 1 sharpens, 0 is a point; finite and >= 0;
+                              default 1 */
+    double max_anisotropy; /* cap on the major/minor ratio for "box" and
+                              "gaussian" (beyond it the minor axis is widened:
+                              blur, never more work); 0 or below 1: the
+                              client's (vtex_options.max_anisotropy); at most
+                              64 (larger values are taken as 64) */
+} vtex_lookup_options;
 
 /* A bound texture's description. */
 typedef struct vtex_texture_info {
@@ -174,21 +201,36 @@ vtex_status vtex_texture_describe(const vtex_texture *texture, vtex_texture_info
  * a centre beyond +-2^20 is moved there: any finite quad takes bounded work.
  * client:  borrowed, must not be NULL.
  * texture: borrowed, must not be NULL; bound on this client.
- * filter:  borrowed, must not be NULL: "point" (also "closest", "nearest"),
- *          "bilinear" (also "linear") or "box" (the mean over the quad's
- *          area). ASCII case is ignored. Anything else: VTEX_ERR_UNKNOWN_FILTER.
+ * filter:  borrowed, must not be NULL; ASCII case is ignored; anything else
+ *          is VTEX_ERR_UNKNOWN_FILTER (never a silent default):
+ *            "point" ("closest", "nearest"): the texel under the centre;
+ *            "bilinear" ("linear"): bilinear at the centre;
+ *            "trilinear" ("mipmap"): bilinear on two levels, blended;
+ *              these three read the level where the quad's LONGER axis
+ *              spans a texel (isotropic: they blur rather than alias);
+ *            "box" ("disk"): the mean over the quad's area, anisotropic;
+ *            "gaussian" ("ewa", "radial-bspline"): elliptical weighted
+ *              average, Gaussian weights over the quad's ellipse (the
+ *              RenderMan default); box and gaussian read the level where
+ *              the SHORTER axis (widened to major / max_anisotropy) spans
+ *              one to two texels;
+ *            "reference": the exact mean over the quad, supersampled eight
+ *              to sixteen times finer; slow, for measuring the others.
+ *          No filter reads past the texture's deepest level.
  * n:       number of quads; 0 is valid (nothing is read or written, and the
  *          pointers may then be NULL).
  * quads:   borrowed, 8*n doubles: for each quad its four corners
  *          u0 v0 u1 v1 u2 v2 u3 v3 in order around the quad (either winding).
  *          Corners may lie outside [0,1] (wrap modes apply). Must not be NULL
  *          when n > 0.
- * rgba:    borrowed, room for 4*n floats, written: premultiplied, sRGB-encoded
- *          R G B A in [0,1]. Must not be NULL when n > 0; must not overlap quads.
+ * rgba:    borrowed, room for 4*n floats, written: premultiplied, linear-light
+ *          R G B A in [0,1] (see "Results" above). Must not be NULL when
+ *          n > 0; must not overlap quads.
  * A quad with a NaN or infinite coordinate gives (0,0,0,0) and is counted in
  * vtex_stats.nonfinite_lookups; it does not fail the batch. Degenerate quads
- * (zero area, collinear corners) and quads larger than the texture give
- * finite values. On failure every result is (0,0,0,0).
+ * (zero area, collinear corners, self-intersecting), quads larger than the
+ * texture and quads far outside it give finite values, with work bounded per
+ * quad. On failure every result is (0,0,0,0).
  * Thread-safe: threads may look up concurrently (they share the cache).
  * Errors: VTEX_ERR_DEADLINE, VTEX_ERR_CONNECT, VTEX_ERR_FORKED, ... */
 vtex_status vtex_lookup_quads(vtex_client *client, const vtex_texture *texture, const char *filter,
@@ -203,6 +245,23 @@ vtex_status vtex_lookup_quads(vtex_client *client, const vtex_texture *texture, 
  * rgba:   as in vtex_lookup_quads. A NaN/Inf point or derivative: (0,0,0,0). */
 vtex_status vtex_lookup_derivs(vtex_client *client, const vtex_texture *texture, const char *filter,
                                size_t n, const double *uv, const double *derivs, float *rgba);
+
+/* Fills *out with the default lookup options (linear output, width 1, the
+ * client's anisotropy cap). out: borrowed, must not be NULL. Thread-safe. */
+vtex_status vtex_lookup_options_default(vtex_lookup_options *out);
+
+/* vtex_lookup_quads and vtex_lookup_derivs with options.
+ * options: borrowed, may be NULL (the defaults); struct_size must match, and
+ *          a bad field (unknown output, width negative or not finite) is
+ *          VTEX_ERR_INVALID with every result (0,0,0,0).
+ * Everything else as in vtex_lookup_quads / vtex_lookup_derivs. */
+vtex_status vtex_lookup_quads_with(vtex_client *client, const vtex_texture *texture,
+                                   const char *filter, const vtex_lookup_options *options,
+                                   size_t n, const double *quads, float *rgba);
+vtex_status vtex_lookup_derivs_with(vtex_client *client, const vtex_texture *texture,
+                                    const char *filter, const vtex_lookup_options *options,
+                                    size_t n, const double *uv, const double *derivs,
+                                    float *rgba);
 
 /* Copies the client's counters into *out.
  * client: borrowed, must not be NULL. out: must not be NULL. Thread-safe. */

@@ -19,6 +19,11 @@
 #include "vtex.h"
 #include "vtexture.h"
 
+/* IEC 61966-2-1 encoding of a linear value in [0, 1]. */
+static double linear_to_srgb(double l) {
+    return l <= 0.0031308 ? l * 12.92 : 1.055 * pow(l, 1.0 / 2.4) - 0.055;
+}
+
 #define GRID 16
 #define PI 3.14159265358979323846
 
@@ -106,8 +111,9 @@ int main(int argc, char **argv) {
             for (size_t i = 0; i < n; i++) {
                 unsigned char *p = &image[((size_t)py[i] * w + px[i]) * 3];
                 for (int c = 0; c < 3; c++) {
-                    /* Premultiplied over black is the colour itself. */
-                    double value = colour[3 * i + c] * 255.0 + 0.5;
+                    /* Premultiplied over black is the colour itself; the
+                       shadeop returns linear light, a display wants sRGB. */
+                    double value = linear_to_srgb(colour[3 * i + c]) * 255.0 + 0.5;
                     p[c] = (unsigned char)(value < 0 ? 0 : value > 255 ? 255 : value);
                 }
             }

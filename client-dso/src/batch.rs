@@ -9,8 +9,9 @@ use vtex_proto::tiling::TileKey;
 
 use crate::cache::{Tile, TileCache};
 use crate::client::Texture;
+use crate::colour;
 use crate::error::{Error, Result};
-use crate::filter::{Filter, Prepared, Scratch};
+use crate::filter::{Prepared, Scratch, Settings};
 use crate::footprint::{self, Quad};
 use crate::source::TileSource;
 
@@ -29,8 +30,7 @@ pub struct Outcome {
 /// lacks, and must return exactly those tiles.
 pub fn run(
     texture: &Texture,
-    filter: Filter,
-    max_anisotropy: f64,
+    settings: &Settings,
     quads: &[Quad],
     out: &mut [[f32; 4]],
     cache: &TileCache,
@@ -41,8 +41,14 @@ pub fn run(
     let lookups: Vec<Option<Prepared>> = quads
         .iter()
         .map(|q| {
-            footprint::footprint(q, texture.level0, layout.max_level(), max_anisotropy)
-                .map(|fp| filter.prepare(&fp, layout))
+            footprint::footprint_scaled(
+                q,
+                texture.level0,
+                layout.max_level(),
+                settings.max_anisotropy,
+                settings.width,
+            )
+            .map(|fp| settings.filter.prepare(&fp, layout))
         })
         .collect();
 
@@ -89,7 +95,9 @@ pub fn run(
     let mut nonfinite = 0;
     for (lookup, out) in lookups.iter().zip(out.iter_mut()) {
         *out = match lookup {
-            Some(lookup) => lookup.eval(layout, &source, &mut scratch),
+            Some(lookup) => {
+                colour::finish(lookup.eval(layout, &source, &mut scratch), settings.output)
+            }
             None => {
                 nonfinite += 1;
                 [0.0; 4]

@@ -21,7 +21,7 @@ use vtex_proto::tiling::{Layout, TileKey, WrapMode};
 use crate::batch;
 use crate::cache::{CacheStats, Tile, TileCache};
 use crate::error::{Error, Result};
-use crate::filter::Filter;
+use crate::filter::{Filter, Settings};
 use crate::footprint::{DEFAULT_MAX_ANISOTROPY, Quad};
 use crate::pyramid::Pyramid;
 
@@ -279,13 +279,30 @@ impl Client {
         ))
     }
 
-    /// Looks up a batch: one value per quad (premultiplied RGBA in `[0, 1]`,
-    /// transparent black for a quad with a non-finite corner). At most one
-    /// `GetTiles` request, for the tiles the in-process cache lacks.
+    /// Looks up a batch with the filter's default settings (the client's
+    /// anisotropy cap, width 1, linear output): one value per quad.
     pub fn lookup_into(
         &self,
         texture: &Texture,
         filter: Filter,
+        quads: &[Quad],
+        out: &mut [[f32; 4]],
+    ) -> Result<()> {
+        let settings = Settings {
+            max_anisotropy: self.inner()?.max_anisotropy,
+            ..Settings::new(filter)
+        };
+        self.lookup_with(texture, &settings, quads, out)
+    }
+
+    /// Looks up a batch: one value per quad (premultiplied RGBA in `[0, 1]`,
+    /// linear or encoded as `settings` says; transparent black for a quad
+    /// with a non-finite corner). At most one `GetTiles` request, for the
+    /// tiles the in-process cache lacks.
+    pub fn lookup_with(
+        &self,
+        texture: &Texture,
+        settings: &Settings,
         quads: &[Quad],
         out: &mut [[f32; 4]],
     ) -> Result<()> {
@@ -306,15 +323,9 @@ impl Client {
         let c = &inner.counters;
         c.batches.fetch_add(1, Ordering::Relaxed);
         c.lookups.fetch_add(quads.len() as u64, Ordering::Relaxed);
-        let outcome = batch::run(
-            texture,
-            filter,
-            inner.max_anisotropy,
-            quads,
-            out,
-            &inner.cache,
-            |keys| inner.get_tiles_reopening(texture, keys),
-        );
+        let outcome = batch::run(texture, settings, quads, out, &inner.cache, |keys| {
+            inner.get_tiles_reopening(texture, keys)
+        });
         match outcome {
             Ok(o) => {
                 c.nonfinite_lookups
@@ -326,6 +337,11 @@ impl Client {
                 Err(e)
             }
         }
+    }
+
+    /// The client's default cap on anisotropy (from its [`Options`]).
+    pub fn max_anisotropy(&self) -> Result<f64> {
+        Ok(self.inner()?.max_anisotropy)
     }
 
     pub fn lookup(

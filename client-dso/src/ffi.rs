@@ -16,12 +16,13 @@ use vtex_proto::pb;
 use vtex_proto::tiling::WrapMode;
 
 use crate::client::{Client, DEFAULT_CACHE_BYTES, DEFAULT_DEADLINE, Options, Texture};
+use crate::colour::Output;
 use crate::error::{Error, Result, Status};
-use crate::filter::Filter;
+use crate::filter::{Filter, Settings};
 use crate::footprint::{DEFAULT_MAX_ANISOTROPY, Quad, quad_from_derivatives};
 
 /// `VTEX_ABI_VERSION` of the header this library implements.
-pub const ABI_VERSION: u32 = 1;
+pub const ABI_VERSION: u32 = 2;
 
 /// `vtex_options`.
 #[repr(C)]
@@ -31,6 +32,70 @@ pub struct COptions {
     pub deadline_ms: u32,
     pub cache_bytes: u64,
     pub max_anisotropy: f64,
+}
+
+/// `vtex_lookup_options`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct CLookupOptions {
+    pub struct_size: u32,
+    pub output: i32,
+    pub width: f64,
+    pub max_anisotropy: f64,
+}
+
+/// `VTEX_OUTPUT_LINEAR`, `VTEX_OUTPUT_ENCODED`.
+const OUTPUT_LINEAR: i32 = 0;
+const OUTPUT_ENCODED: i32 = 1;
+
+fn default_lookup_options() -> CLookupOptions {
+    CLookupOptions {
+        struct_size: std::mem::size_of::<CLookupOptions>() as u32,
+        output: OUTPUT_LINEAR,
+        width: 1.0,
+        max_anisotropy: 0.0,
+    }
+}
+
+/// The settings of one call: `options` NULL means every default; a zero (or
+/// unusable) cap means the client's.
+fn settings(client: &Client, filter: &str, options: Option<&CLookupOptions>) -> Result<Settings> {
+    let filter = Filter::parse(filter)?;
+    let given = options.copied().unwrap_or_else(default_lookup_options);
+    if given.struct_size as usize != std::mem::size_of::<CLookupOptions>() {
+        return Err(Error::InvalidArgument(format!(
+            "options.struct_size is {}, this library's vtex_lookup_options has {} bytes \
+             (initialise it with vtex_lookup_options_default)",
+            given.struct_size,
+            std::mem::size_of::<CLookupOptions>()
+        )));
+    }
+    let output = match given.output {
+        OUTPUT_LINEAR => Output::Linear,
+        OUTPUT_ENCODED => Output::Encoded,
+        other => {
+            return Err(Error::InvalidArgument(format!(
+                "options.output = {other} is not a VTEX_OUTPUT_*"
+            )));
+        }
+    };
+    if !(given.width.is_finite() && given.width >= 0.0) {
+        return Err(Error::InvalidArgument(format!(
+            "options.width = {} must be finite and >= 0",
+            given.width
+        )));
+    }
+    let max_anisotropy = if given.max_anisotropy >= 1.0 && given.max_anisotropy.is_finite() {
+        given.max_anisotropy
+    } else {
+        client.max_anisotropy()?
+    };
+    Ok(Settings {
+        filter,
+        width: given.width,
+        max_anisotropy,
+        output,
+    })
 }
 
 /// `vtex_texture_info`.
@@ -137,6 +202,16 @@ unsafe fn reference<'a, T>(p: *const T, name: &'static str) -> Result<&'a T> {
     }
     // SAFETY: non-NULL and aligned; the caller promises a live `T`.
     Ok(unsafe { &*p })
+}
+
+/// # Safety
+/// As [`reference`]; NULL is `None`.
+unsafe fn optional<'a, T>(p: *const T, name: &'static str) -> Result<Option<&'a T>> {
+    if p.is_null() {
+        return Ok(None);
+    }
+    // SAFETY: non-NULL; the caller's promise is passed on.
+    unsafe { reference(p, name) }.map(Some)
 }
 
 /// # Safety
@@ -382,6 +457,14 @@ fn zeroed_on_failure(
 /// # Safety
 /// See `vtex.h`.
 #[unsafe(no_mangle)]
+pub unsafe extern "C" fn vtex_lookup_options_default(out: *mut CLookupOptions) -> i32 {
+    // SAFETY: `out` is checked by `write`; the caller promises it is writable.
+    guard(|| unsafe { write(out, default_lookup_options(), "out") })
+}
+
+/// # Safety
+/// See `vtex.h`.
+#[unsafe(no_mangle)]
 pub unsafe extern "C" fn vtex_lookup_quads(
     client: *mut Client,
     texture: *const Texture,
@@ -390,21 +473,39 @@ pub unsafe extern "C" fn vtex_lookup_quads(
     quads: *const f64,
     rgba: *mut f32,
 ) -> i32 {
+    // SAFETY: the same contract, with no options.
+    unsafe { vtex_lookup_quads_with(client, texture, filter, std::ptr::null(), n, quads, rgba) }
+}
+
+/// # Safety
+/// See `vtex.h`.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn vtex_lookup_quads_with(
+    client: *mut Client,
+    texture: *const Texture,
+    filter: *const c_char,
+    options: *const CLookupOptions,
+    n: usize,
+    quads: *const f64,
+    rgba: *mut f32,
+) -> i32 {
     guard(|| {
         // SAFETY: every pointer is checked for NULL (and the arrays for size
         // and alignment); the caller promises they are live, `quads` holds
         // 8·n doubles and `rgba` room for 4·n floats, not overlapping.
-        let (client, texture, filter, quads, out) = unsafe {
+        let (client, texture, filter, options, quads, out) = unsafe {
             (
                 reference(client, "client")?,
                 reference(texture, "texture")?,
                 text(filter, "filter")?,
+                optional(options, "options")?,
                 slice(quads.cast::<Quad>(), n, "quads")?,
                 slice_mut(rgba.cast::<[f32; 4]>(), n, "rgba")?,
             )
         };
         zeroed_on_failure(out, |out| {
-            client.lookup_into(texture, Filter::parse(filter)?, quads, out)
+            let settings = settings(client, filter, options)?;
+            client.lookup_with(texture, &settings, quads, out)
         })
     })
 }
@@ -421,27 +522,57 @@ pub unsafe extern "C" fn vtex_lookup_derivs(
     derivs: *const f64,
     rgba: *mut f32,
 ) -> i32 {
+    // SAFETY: the same contract, with no options.
+    unsafe {
+        vtex_lookup_derivs_with(
+            client,
+            texture,
+            filter,
+            std::ptr::null(),
+            n,
+            uv,
+            derivs,
+            rgba,
+        )
+    }
+}
+
+/// # Safety
+/// See `vtex.h`.
+#[allow(clippy::too_many_arguments)]
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn vtex_lookup_derivs_with(
+    client: *mut Client,
+    texture: *const Texture,
+    filter: *const c_char,
+    options: *const CLookupOptions,
+    n: usize,
+    uv: *const f64,
+    derivs: *const f64,
+    rgba: *mut f32,
+) -> i32 {
     guard(|| {
-        // SAFETY: as in vtex_lookup_quads; `uv` holds 2·n doubles and
+        // SAFETY: as in vtex_lookup_quads_with; `uv` holds 2·n doubles and
         // `derivs` 4·n.
-        let (client, texture, filter, uv, derivs, out) = unsafe {
+        let (client, texture, filter, options, uv, derivs, out) = unsafe {
             (
                 reference(client, "client")?,
                 reference(texture, "texture")?,
                 text(filter, "filter")?,
+                optional(options, "options")?,
                 slice(uv.cast::<[f64; 2]>(), n, "uv")?,
                 slice(derivs.cast::<[f64; 4]>(), n, "derivs")?,
                 slice_mut(rgba.cast::<[f32; 4]>(), n, "rgba")?,
             )
         };
         zeroed_on_failure(out, |out| {
-            let filter = Filter::parse(filter)?;
+            let settings = settings(client, filter, options)?;
             let quads: Vec<Quad> = uv
                 .iter()
                 .zip(derivs)
                 .map(|(p, d)| quad_from_derivatives(*p, [d[0], d[1]], [d[2], d[3]]))
                 .collect();
-            client.lookup_into(texture, filter, &quads, out)
+            client.lookup_with(texture, &settings, &quads, out)
         })
     })
 }

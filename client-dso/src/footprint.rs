@@ -21,6 +21,36 @@ pub struct Footprint {
     pub level: u32,
     /// Probes along the major axis, `1..=max_anisotropy`.
     pub probes: u32,
+    /// Continuous level at which the major axis spans one texel, in
+    /// `[0, max_level]`: the level of isotropic filters (point, bilinear,
+    /// trilinear), which blur along the minor axis rather than alias along
+    /// the major one. Piecewise linear in the axis length between powers of
+    /// two (exact at them), as GPUs compute it.
+    pub lod: f64,
+    /// The cap on anisotropy this footprint was made with (in
+    /// `[1, ANISOTROPY_LIMIT]`).
+    pub max_anisotropy: f64,
+}
+
+impl Footprint {
+    /// The one level of a single-level isotropic filter: the nearest to `lod`.
+    #[inline]
+    pub fn nearest_level(&self) -> u32 {
+        (self.lod + 0.5) as u32
+    }
+
+    /// The two levels a trilinear filter blends (coarser, finer) and the
+    /// weight of the finer.
+    #[inline]
+    pub fn level_pair(&self) -> (u32, u32, f32) {
+        let coarse = self.lod as u32;
+        let weight = (self.lod - coarse as f64) as f32;
+        if weight > 0.0 {
+            (coarse, coarse + 1, weight)
+        } else {
+            (coarse, coarse, 0.0)
+        }
+    }
 }
 
 /// The quad's centre and its two axes (means of opposite edges), or `None`
@@ -76,11 +106,7 @@ pub fn level_and_probes(
     max_level: u32,
     max_anisotropy: f64,
 ) -> (u32, u32) {
-    let max_anisotropy = if max_anisotropy.is_finite() {
-        max_anisotropy.clamp(1.0, 1024.0)
-    } else {
-        DEFAULT_MAX_ANISOTROPY
-    };
+    let max_anisotropy = anisotropy_cap(max_anisotropy);
     let (la, lb) = (length(a_texels0), length(b_texels0));
     let major = la.max(lb);
     if !major.is_finite() || major <= 0.0 {
@@ -102,11 +128,24 @@ pub fn level_and_probes(
     (level, probes.max(1))
 }
 
+/// The largest cap a caller may ask for: it bounds a lookup's probes.
+pub const ANISOTROPY_LIMIT: f64 = 64.0;
+
+/// A usable cap: in `[1, ANISOTROPY_LIMIT]`, the default when not finite.
+#[inline]
+pub fn anisotropy_cap(max_anisotropy: f64) -> f64 {
+    if max_anisotropy.is_finite() {
+        max_anisotropy.clamp(1.0, ANISOTROPY_LIMIT)
+    } else {
+        DEFAULT_MAX_ANISOTROPY
+    }
+}
+
 /// The smallest `L` with `extent · 2^L >= 1`, i.e. `ceil(−log2(extent))`: for
 /// `extent = m · 2^e` with `m ∈ [1, 2)` that is exactly `−e`, read from the
 /// float's exponent (no logarithm on the per-lookup path).
 #[inline]
-fn finest_level_spanning_one_texel(extent: f64) -> i64 {
+pub(crate) fn finest_level_spanning_one_texel(extent: f64) -> i64 {
     if extent.is_nan() || extent <= 0.0 {
         return i64::MAX;
     }
@@ -119,6 +158,24 @@ fn finest_level_spanning_one_texel(extent: f64) -> i64 {
         return i64::MAX;
     }
     1023 - biased
+}
+
+/// The continuous level at which `extent` (texels of level 0) spans one
+/// texel, `−log2(extent)` with the logarithm linear between powers of two,
+/// clamped to `[0, max_level]`; a zero extent reads `max_level`.
+#[inline]
+pub fn lod(extent: f64, max_level: u32) -> f64 {
+    if extent.is_nan() || extent <= 0.0 {
+        return max_level as f64;
+    }
+    let bits = extent.to_bits();
+    let biased = ((bits >> 52) & 0x7ff) as i64;
+    if biased == 0 {
+        return max_level as f64;
+    }
+    let mantissa = f64::from_bits((bits & ((1u64 << 52) - 1)) | (1023u64 << 52));
+    let log2 = (biased - 1023) as f64 + (mantissa - 1.0);
+    (-log2).clamp(0.0, max_level as f64)
 }
 
 /// Widest footprint, in texture sizes: one wider is shrunk to it, since an
@@ -151,8 +208,26 @@ pub fn footprint(
     max_level: u32,
     max_anisotropy: f64,
 ) -> Option<Footprint> {
+    footprint_scaled(quad, level0_texels, max_level, max_anisotropy, 1.0)
+}
+
+/// As [`footprint`], with the quad scaled by `width` about its centre (a
+/// filter width multiplier: above 1 blurs, below 1 sharpens; a width that is
+/// negative or not finite counts as 1).
+pub fn footprint_scaled(
+    quad: &Quad,
+    level0_texels: (f64, f64),
+    max_level: u32,
+    max_anisotropy: f64,
+    width: f64,
+) -> Option<Footprint> {
     let (center, a, b) = axes(quad)?;
-    let (center, a, b) = bounded(center, a, b);
+    let width = if width.is_finite() && width >= 0.0 {
+        width
+    } else {
+        1.0
+    };
+    let (center, a, b) = bounded(center, a.map(|x| x * width), b.map(|x| x * width));
     let (w, h) = level0_texels;
     let at = [a[0] * w, a[1] * h];
     let bt = [b[0] * w, b[1] * h];
@@ -160,17 +235,16 @@ pub fn footprint(
         return None;
     }
     let (level, probes) = level_and_probes(at, bt, max_level, max_anisotropy);
-    let (major, minor) = if at[0] * at[0] + at[1] * at[1] >= bt[0] * bt[0] + bt[1] * bt[1] {
-        (a, b)
-    } else {
-        (b, a)
-    };
+    let (la, lb) = (at[0] * at[0] + at[1] * at[1], bt[0] * bt[0] + bt[1] * bt[1]);
+    let (major, minor) = if la >= lb { (a, b) } else { (b, a) };
     Some(Footprint {
         center,
         major,
         minor,
         level,
         probes,
+        lod: lod(length(if la >= lb { at } else { bt }), max_level),
+        max_anisotropy: anisotropy_cap(max_anisotropy),
     })
 }
 

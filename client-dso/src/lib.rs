@@ -4,7 +4,8 @@
 //! (L1) → one `GetTiles` request for the misses → filtering in-process.
 //!
 //! - [`footprint`]: quad → axes → level and probe count (pure math).
-//! - [`filter`]: point, bilinear, box over any [`TileSource`].
+//! - [`filter`]: point, bilinear, trilinear, box, gaussian and reference over
+//!   any [`TileSource`]; [`colour`]: sRGB decoding, filtering in linear light.
 //! - [`source`], [`pyramid`]: which tile a texel rectangle is read from.
 //! - [`cache`]: the L1, shared by threads, bounded in bytes.
 //! - [`batch`]: one grid's lookups with at most one request.
@@ -17,6 +18,7 @@
 pub mod batch;
 pub mod cache;
 pub mod client;
+pub mod colour;
 pub mod error;
 #[allow(unsafe_code)]
 mod ffi;
@@ -26,8 +28,9 @@ pub mod pyramid;
 pub mod source;
 
 pub use client::{Client, ClientStats, Options, Texture};
+pub use colour::Output;
 pub use error::{Error, Status};
-pub use filter::Filter;
+pub use filter::{Filter, Settings};
 pub use footprint::{Footprint, Quad};
 pub use source::TileSource;
 pub use vtex_proto::tiling;

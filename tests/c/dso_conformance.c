@@ -34,7 +34,8 @@ static int failures;
         }                                                                 \
     } while (0)
 
-static const char *FILTERS[] = {"point", "bilinear", "box"};
+static const char *FILTERS[] = {"point", "bilinear", "trilinear", "box", "gaussian"};
+#define NFILTERS ((int)(sizeof FILTERS / sizeof FILTERS[0]))
 
 static uint64_t bits64(double x) {
     uint64_t b;
@@ -111,10 +112,21 @@ static int mode_values(const char *endpoint, const char *name) {
                                  {0.72, 0.66, 1.0 / 131072, 1.0 / 65536}};
     for (int r = 0; r < 3; r++) {
         size_t n = make_quads(quads, regions[r][0], regions[r][1], regions[r][2], regions[r][3]);
-        for (int f = 0; f < 3; f++) {
+        for (int f = 0; f < NFILTERS; f++) {
             CHECK(vtex_lookup_quads(client, texture, FILTERS[f], n, quads, rgba) == VTEX_OK, "lookup");
             print_lookups("Q", FILTERS[f], n, quads, 8, rgba);
         }
+    }
+    /* With options: encoded output, twice the width. */
+    vtex_lookup_options options;
+    CHECK(vtex_lookup_options_default(&options) == VTEX_OK, "lookup options");
+    options.output = VTEX_OUTPUT_ENCODED;
+    options.width = 2.0;
+    size_t m = make_quads(quads, regions[1][0], regions[1][1], regions[1][2], regions[1][3]);
+    for (int f = 0; f < NFILTERS; f++) {
+        CHECK(vtex_lookup_quads_with(client, texture, FILTERS[f], &options, m, quads, rgba) == VTEX_OK,
+              "lookup with options");
+        print_lookups("E", FILTERS[f], m, quads, 8, rgba);
     }
     /* Points with derivatives. */
     double uv[2 * 64], derivs[4 * 64];
@@ -126,7 +138,7 @@ static int mode_values(const char *endpoint, const char *name) {
         derivs[4 * i + 2] = -0.0002;
         derivs[4 * i + 3] = 0.0006 + 0.00001 * i;
     }
-    for (int f = 0; f < 3; f++) {
+    for (int f = 0; f < NFILTERS; f++) {
         CHECK(vtex_lookup_derivs(client, texture, FILTERS[f], 64, uv, derivs, rgba) == VTEX_OK, "derivs");
         for (int i = 0; i < 64; i++) {
             double in[6] = {uv[2 * i], uv[2 * i + 1], derivs[4 * i], derivs[4 * i + 1], derivs[4 * i + 2],
@@ -182,9 +194,24 @@ static int mode_errors(const char *endpoint, const char *name) {
 
     double quad[8] = {0.5, 0.5, 0.51, 0.5, 0.51, 0.51, 0.5, 0.51};
     float rgba[4] = {-1, -1, -1, -1};
-    CHECK(vtex_lookup_quads(client, texture, "gaussian", 1, quad, rgba) == VTEX_ERR_UNKNOWN_FILTER, "unknown filter");
+    CHECK(vtex_lookup_quads(client, texture, "gauss", 1, quad, rgba) == VTEX_ERR_UNKNOWN_FILTER, "unknown filter");
     CHECK(rgba[0] == 0.0f && rgba[1] == 0.0f && rgba[2] == 0.0f && rgba[3] == 0.0f, "a failed lookup writes (0,0,0,0)");
-    CHECK(strstr(vtex_last_error(), "gaussian") != NULL, "message: %s", vtex_last_error());
+    CHECK(strstr(vtex_last_error(), "gauss") != NULL, "message: %s", vtex_last_error());
+    vtex_lookup_options options;
+    CHECK(vtex_lookup_options_default(NULL) == VTEX_ERR_NULL, "options NULL");
+    CHECK(vtex_lookup_options_default(&options) == VTEX_OK, "options");
+    CHECK(options.output == VTEX_OUTPUT_LINEAR && options.width == 1.0, "default options");
+    CHECK(vtex_lookup_quads_with(client, texture, "gaussian", NULL, 1, quad, rgba) == VTEX_OK, "NULL options");
+    options.output = 7;
+    rgba[0] = -1;
+    CHECK(vtex_lookup_quads_with(client, texture, "box", &options, 1, quad, rgba) == VTEX_ERR_INVALID, "bad output");
+    CHECK(rgba[0] == 0.0f, "a refused lookup writes (0,0,0,0)");
+    options.output = VTEX_OUTPUT_LINEAR;
+    options.width = -1;
+    CHECK(vtex_lookup_quads_with(client, texture, "box", &options, 1, quad, rgba) == VTEX_ERR_INVALID, "bad width");
+    options.width = 1;
+    options.struct_size = 8;
+    CHECK(vtex_lookup_quads_with(client, texture, "box", &options, 1, quad, rgba) == VTEX_ERR_INVALID, "struct size");
     CHECK(vtex_lookup_quads(client, texture, NULL, 1, quad, rgba) == VTEX_ERR_NULL, "filter NULL");
     CHECK(vtex_lookup_quads(client, NULL, "box", 1, quad, rgba) == VTEX_ERR_NULL, "texture NULL");
     CHECK(vtex_lookup_quads(client, texture, "box", 1, NULL, rgba) == VTEX_ERR_NULL, "quads NULL");

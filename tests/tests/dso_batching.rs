@@ -96,6 +96,9 @@ fn eight_threads_get_the_same_results_as_one() {
         }
     });
     let stats = shared.stats().unwrap();
-    assert_eq!(stats.lookups, 8 * 3 * grids.len() as u64 * 256);
+    assert_eq!(
+        stats.lookups,
+        8 * Filter::ALL.len() as u64 * grids.len() as u64 * 256
+    );
     assert!(stats.get_tiles_calls <= stats.batches);
 }

@@ -11,7 +11,7 @@ use dso_support::{
     ThreadDaemon, WORLD, cdylib_dir, client, compile_c, compile_c_linking, dead_port, repo_root,
     run_c,
 };
-use vtex_client::{Filter, Quad, footprint::quad_from_derivatives};
+use vtex_client::{Filter, Output, Quad, Settings, footprint::quad_from_derivatives};
 
 fn conformance() -> std::path::PathBuf {
     compile_c(
@@ -46,7 +46,7 @@ fn c_program_gets_the_same_values_as_the_rust_api() {
     // through the Rust API on a client of its own.
     let rust = client(&daemon.endpoint());
     let texture = rust.bind(WORLD, None, None).unwrap();
-    let (mut quads, mut derivs) = (Vec::new(), Vec::new());
+    let (mut quads, mut derivs, mut encoded) = (Vec::new(), Vec::new(), Vec::new());
     let mut stats_line = None;
     for line in stdout.lines() {
         let words: Vec<&str> = line.split_whitespace().collect();
@@ -56,6 +56,12 @@ fn c_program_gets_the_same_values_as_the_rust_api() {
                 let q = f64s(&words[2..10]);
                 let quad: Quad = [[q[0], q[1]], [q[2], q[3]], [q[4], q[5]], [q[6], q[7]]];
                 quads.push((filter, quad, f32s(&words[11..15])));
+            }
+            Some(&"E") => {
+                let filter = Filter::parse(words[1]).unwrap();
+                let q = f64s(&words[2..10]);
+                let quad: Quad = [[q[0], q[1]], [q[2], q[3]], [q[4], q[5]], [q[6], q[7]]];
+                encoded.push((filter, quad, f32s(&words[11..15])));
             }
             Some(&"D") => {
                 let filter = Filter::parse(words[1]).unwrap();
@@ -67,8 +73,10 @@ fn c_program_gets_the_same_values_as_the_rust_api() {
             _ => panic!("unexpected line {line:?}"),
         }
     }
-    assert_eq!(quads.len(), 3 * 3 * (256 + 9));
-    assert_eq!(derivs.len(), 3 * 64);
+    const FILTERS: usize = 5;
+    assert_eq!(quads.len(), 3 * FILTERS * (256 + 9));
+    assert_eq!(derivs.len(), FILTERS * 64);
+    assert_eq!(encoded.len(), FILTERS * (256 + 9));
     let mut compared = 0;
     for (filter, quad, want) in quads.iter().chain(&derivs) {
         let got = rust.lookup(&texture, *filter, &[*quad]).unwrap()[0];
@@ -83,17 +91,35 @@ fn c_program_gets_the_same_values_as_the_rust_api() {
         }
         compared += 1;
     }
-    assert_eq!(compared, 3 * 3 * 265 + 192);
-    // 12 batches (9 of quads, 3 of derivatives), each at most one GetTiles;
-    // the NaN and the infinite quad of each quad batch were counted.
+    for (filter, quad, want) in &encoded {
+        let settings = Settings {
+            output: Output::Encoded,
+            width: 2.0,
+            max_anisotropy: rust.max_anisotropy().unwrap(),
+            ..Settings::new(*filter)
+        };
+        let mut got = [[0.0f32; 4]];
+        rust.lookup_with(&texture, &settings, &[*quad], &mut got)
+            .unwrap();
+        assert_eq!(
+            got[0].map(f32::to_bits),
+            want.map(f32::to_bits),
+            "encoded {filter:?} {quad:?}: Rust {got:?}, C {want:?}"
+        );
+        compared += 1;
+    }
+    assert_eq!(compared, (3 * 265 + 64 + 265) * FILTERS);
+    // 25 batches (15 of quads, 5 with options, 5 of derivatives), each at
+    // most one GetTiles; the NaN and the infinite quad of each quad batch
+    // were counted.
     let stats = stats_line.expect("stats line");
     let fields: Vec<u64> = stats
         .split_whitespace()
         .filter_map(|w| w.parse().ok())
         .collect();
-    assert_eq!(fields[0], 12, "{stats}");
-    assert!(fields[1] >= 1 && fields[1] <= 12, "{stats}");
-    assert_eq!(fields[2], 9 * 2, "{stats}");
+    assert_eq!(fields[0], 25, "{stats}");
+    assert!(fields[1] >= 1 && fields[1] <= 25, "{stats}");
+    assert_eq!(fields[2], (15 + 5) * 2, "{stats}");
 }
 
 #[test]

@@ -103,7 +103,7 @@ fn unknown_textures_and_foreign_handles_are_refused() {
         .lookup(&theirs, Filter::Box, &texel_grid(1, 0, 0))
         .unwrap_err();
     assert_eq!(err.status(), Status::InvalidArgument, "{err}");
-    let err = Filter::parse("gaussian").unwrap_err();
+    let err = Filter::parse("gauss").unwrap_err();
     assert_eq!(err.status(), Status::UnknownFilter);
 }
 

@@ -90,8 +90,9 @@ fn render(
     (image, counters)
 }
 
+/// A linear value as the driver writes it: sRGB-encoded, 8 bits.
 fn quantise(c: f32) -> u8 {
-    (c as f64 * 255.0 + 0.5).clamp(0.0, 255.0) as u8
+    (vtex_client::colour::linear_to_srgb(c as f64) * 255.0 + 0.5).clamp(0.0, 255.0) as u8
 }
 
 #[test]

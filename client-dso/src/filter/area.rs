@@ -7,6 +7,7 @@
 
 use super::coverage::Grid;
 use super::{Scratch, texels};
+use crate::colour::decode;
 use crate::footprint::{Footprint, cross, length};
 use crate::pyramid::Pyramid;
 use crate::source::{self, TileSource, Window};
@@ -158,7 +159,9 @@ pub(super) fn eval<S: TileSource + ?Sized>(
                 for i in 0..slice.cols {
                     let w = grid.area(i, j);
                     if w > 0.0 {
-                        let p = window.texel(slice.origin.0 + i as i64, slice.origin.1 + j as i64);
+                        let p = decode(
+                            window.texel(slice.origin.0 + i as i64, slice.origin.1 + j as i64),
+                        );
                         for k in 0..4 {
                             sum[k] += w * p[k] as f64;
                         }
@@ -181,7 +184,7 @@ pub(super) fn eval<S: TileSource + ?Sized>(
             .abs()
                 / (SUPERSAMPLE * SUPERSAMPLE) as f64;
             for (i, j) in slice.samples() {
-                let p = Window::new(layout, fp.level, unit(i, j), src).texel(i, j);
+                let p = decode(Window::new(layout, fp.level, unit(i, j), src).texel(i, j));
                 for k in 0..4 {
                     sum[k] += share * p[k] as f64;
                 }
@@ -192,7 +195,7 @@ pub(super) fn eval<S: TileSource + ?Sized>(
     if !total.is_finite() || total <= 0.0 {
         return [0.0; 4];
     }
-    let scale = 1.0 / (255.0 * total);
+    let scale = 1.0 / total;
     // NaN (from an overflowing share) must not survive the clamp.
     sum.map(|s| {
         let v = (s * scale) as f32;

@@ -1,14 +1,14 @@
 //! Bilinear interpolation between the four texel centres around the centre.
 
-use super::{Taps, texels, unorm};
-use crate::footprint::Footprint;
+use super::{Taps, texels};
+use crate::colour::decode;
 use crate::pyramid::Pyramid;
 use crate::source::{TileSource, Window, plan};
 use vtex_proto::tiling::{Layout, TexelRect};
 
 /// The 2 x 2 texels and the weights of the far column and row.
-pub(super) fn prepare(fp: &Footprint, layout: &Pyramid) -> Taps {
-    let [x, y] = texels(layout, fp.level, fp.center);
+pub(super) fn prepare(center: [f64; 2], level: u32, layout: &Pyramid) -> Taps {
+    let [x, y] = texels(layout, level, center);
     let (x, y) = (x - 0.5, y - 0.5);
     let (i, j) = (Layout::texel_index(x), Layout::texel_index(y));
     let rect = TexelRect {
@@ -18,12 +18,12 @@ pub(super) fn prepare(fp: &Footprint, layout: &Pyramid) -> Taps {
         y1: j.saturating_add(2),
     };
     Taps {
-        level: fp.level,
+        level,
         i,
         j,
         fx: (x - i as f64).clamp(0.0, 1.0) as f32,
         fy: (y - j as f64).clamp(0.0, 1.0) as f32,
-        plan: plan(layout, fp.level, rect),
+        plan: plan(layout, level, rect),
         rect,
     }
 }
@@ -31,8 +31,8 @@ pub(super) fn prepare(fp: &Footprint, layout: &Pyramid) -> Taps {
 pub(super) fn eval<S: TileSource + ?Sized>(taps: &Taps, layout: &Pyramid, src: &S) -> [f32; 4] {
     let w = Window::planned(layout, taps.level, taps.plan, src);
     let (i, j, fx, fy) = (taps.i, taps.j, taps.fx, taps.fy);
-    let (a, b) = (unorm(w.texel(i, j)), unorm(w.texel(i + 1, j)));
-    let (c, d) = (unorm(w.texel(i, j + 1)), unorm(w.texel(i + 1, j + 1)));
+    let (a, b) = (decode(w.texel(i, j)), decode(w.texel(i + 1, j)));
+    let (c, d) = (decode(w.texel(i, j + 1)), decode(w.texel(i + 1, j + 1)));
     let mut out = [0.0; 4];
     for k in 0..4 {
         let top = a[k] + (b[k] - a[k]) * fx;

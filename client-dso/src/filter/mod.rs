@@ -3,14 +3,28 @@
 //! it will read (so a batch can fetch them in one request) and `eval` reads
 //! them. Adding a filter is one variant here and one module beside this one.
 //!
-//! Values are the tiles' own encoding (premultiplied, sRGB-encoded colour),
-//! scaled to `[0, 1]`; filtering happens on the encoded values.
+//! Texels are decoded to linear light as they are read (see [`crate::colour`])
+//! and every filter averages linear values; [`Prepared::eval`] returns
+//! premultiplied linear RGBA, which [`colour::finish`] bounds and converts.
+//!
+//! Isotropic filters (point, bilinear, trilinear) read the level at which the
+//! quad's longer axis spans a texel ([`Footprint::lod`]); the area filters
+//! (box, gaussian) read the level at which its shorter axis, widened to
+//! `major / max_anisotropy`, spans one to two texels ([`Footprint::level`]),
+//! and cover the major axis with more texels. `reference` reads a level at
+//! which the shorter axis spans 8 to 16 texels. None reads past the
+//! texture's deepest level.
 
 mod area;
 mod bilinear;
 mod coverage;
+mod gaussian;
+#[cfg(test)]
+mod hard_cases;
 mod point;
+mod reference;
 
+use crate::colour::{self, Output};
 use crate::error::Error;
 use crate::footprint::Footprint;
 use crate::pyramid::Pyramid;
@@ -20,25 +34,46 @@ use vtex_proto::tiling::TexelRect;
 /// A filter, chosen by name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Filter {
-    /// The texel under the quad's centre, at the footprint's level.
+    /// The texel under the quad's centre, at the nearest level.
     Point,
-    /// Bilinear interpolation at the quad's centre, at the footprint's level.
+    /// Bilinear interpolation at the quad's centre, at the nearest level.
     Bilinear,
+    /// Bilinear at the two levels around the footprint's, blended.
+    Trilinear,
     /// The mean over the quad's area (texels as constant squares), computed
-    /// exactly over slices along the major axis, at the footprint's level.
+    /// exactly over slices along the major axis.
     Box,
+    /// An elliptical weighted average (EWA): Gaussian weights over the ellipse
+    /// the quad's axes span, plus a quarter-texel reconstruction term.
+    Gaussian,
+    /// The ground truth: the mean over the exact quad (no anisotropy cap),
+    /// supersampled at a level where the shorter axis spans 8 to 16 texels.
+    /// Slow by design; for measuring the others.
+    Reference,
 }
 
 impl Filter {
-    pub const ALL: [Filter; 3] = [Filter::Point, Filter::Bilinear, Filter::Box];
+    pub const ALL: [Filter; 6] = [
+        Filter::Point,
+        Filter::Bilinear,
+        Filter::Trilinear,
+        Filter::Box,
+        Filter::Gaussian,
+        Filter::Reference,
+    ];
 
-    /// Parses a filter name (ASCII case ignored). Unknown names are an error,
-    /// never a silent default.
+    /// Parses a filter name (ASCII case ignored). RenderMan's names map onto
+    /// the nearest filter here: `disk` (uniform weights) onto `box`,
+    /// `radial-bspline` (smooth radial weights) onto `gaussian`. Unknown names
+    /// are an error, never a silent default.
     pub fn parse(name: &str) -> Result<Filter, Error> {
         match name.trim().to_ascii_lowercase().as_str() {
             "point" | "closest" | "nearest" => Ok(Filter::Point),
             "bilinear" | "linear" => Ok(Filter::Bilinear),
-            "box" => Ok(Filter::Box),
+            "trilinear" | "mipmap" => Ok(Filter::Trilinear),
+            "box" | "disk" => Ok(Filter::Box),
+            "gaussian" | "ewa" | "radial-bspline" => Ok(Filter::Gaussian),
+            "reference" => Ok(Filter::Reference),
             _ => Err(Error::UnknownFilter(name.to_owned())),
         }
     }
@@ -47,7 +82,10 @@ impl Filter {
         match self {
             Filter::Point => "point",
             Filter::Bilinear => "bilinear",
+            Filter::Trilinear => "trilinear",
             Filter::Box => "box",
+            Filter::Gaussian => "gaussian",
+            Filter::Reference => "reference",
         }
     }
 
@@ -55,9 +93,21 @@ impl Filter {
     /// once per lookup, then used to list tiles and to filter.
     pub fn prepare(self, fp: &Footprint, layout: &Pyramid) -> Prepared {
         match self {
-            Filter::Point => Prepared::Point(point::prepare(fp, layout)),
-            Filter::Bilinear => Prepared::Bilinear(bilinear::prepare(fp, layout)),
-            Filter::Box => Prepared::Area(*fp),
+            Filter::Point => Prepared::Point(point::prepare(fp.center, fp.nearest_level(), layout)),
+            Filter::Bilinear => {
+                Prepared::Bilinear(bilinear::prepare(fp.center, fp.nearest_level(), layout))
+            }
+            Filter::Trilinear => {
+                let (coarse, fine, weight) = fp.level_pair();
+                Prepared::Trilinear(
+                    bilinear::prepare(fp.center, coarse, layout),
+                    bilinear::prepare(fp.center, fine, layout),
+                    weight,
+                )
+            }
+            Filter::Box => Prepared::Box(*fp),
+            Filter::Gaussian => Prepared::Gaussian(gaussian::ellipse(fp, layout)),
+            Filter::Reference => Prepared::Reference(reference::Grid::new(fp, layout)),
         }
     }
 
@@ -66,7 +116,7 @@ impl Filter {
         self.prepare(fp, layout).touch(layout, f);
     }
 
-    /// The filtered value: premultiplied RGBA in `[0, 1]`.
+    /// The filtered value: premultiplied linear RGBA in `[0, 1]`.
     pub fn eval<S: TileSource + ?Sized>(
         self,
         fp: &Footprint,
@@ -74,7 +124,38 @@ impl Filter {
         source: &S,
         scratch: &mut Scratch,
     ) -> [f32; 4] {
-        self.prepare(fp, layout).eval(layout, source, scratch)
+        colour::finish(
+            self.prepare(fp, layout).eval(layout, source, scratch),
+            Output::Linear,
+        )
+    }
+}
+
+/// How one lookup call filters: the filter and its per-call options.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Settings {
+    pub filter: Filter,
+    /// Multiplies the quad about its centre: above 1 blurs, below 1 sharpens.
+    pub width: f64,
+    /// Cap on the major/minor ratio; beyond it the minor axis is widened.
+    pub max_anisotropy: f64,
+    pub output: Output,
+}
+
+impl Settings {
+    pub fn new(filter: Filter) -> Settings {
+        Settings {
+            filter,
+            width: 1.0,
+            max_anisotropy: crate::footprint::DEFAULT_MAX_ANISOTROPY,
+            output: Output::Linear,
+        }
+    }
+}
+
+impl From<Filter> for Settings {
+    fn from(filter: Filter) -> Settings {
+        Settings::new(filter)
     }
 }
 
@@ -83,7 +164,10 @@ impl Filter {
 pub enum Prepared {
     Point(Taps),
     Bilinear(Taps),
-    Area(Footprint),
+    Trilinear(Taps, Taps, f32),
+    Box(Footprint),
+    Gaussian(gaussian::Ellipse),
+    Reference(reference::Grid),
 }
 
 /// Fixed taps on one texel rectangle: its origin, fractional weights and plan.
@@ -98,19 +182,34 @@ pub struct Taps {
     plan: Plan,
 }
 
+impl Taps {
+    fn touch(&self, layout: &Pyramid, f: &mut impl FnMut(u32, u64, u64)) {
+        match self.plan {
+            Plan::One { x, y, .. } => f(self.level, x, y),
+            Plan::Scattered => source::touch(layout, self.level, self.rect, f),
+        }
+    }
+}
+
 impl Prepared {
     /// Calls `f(level, x, y)` for every tile `eval` will read (repeats possible).
     pub fn touch(&self, layout: &Pyramid, f: &mut impl FnMut(u32, u64, u64)) {
         match self {
-            Prepared::Point(t) | Prepared::Bilinear(t) => match t.plan {
-                Plan::One { x, y, .. } => f(t.level, x, y),
-                Plan::Scattered => source::touch(layout, t.level, t.rect, f),
-            },
-            Prepared::Area(fp) => area::touch(fp, layout, f),
+            Prepared::Point(t) | Prepared::Bilinear(t) => t.touch(layout, f),
+            Prepared::Trilinear(coarse, fine, weight) => {
+                coarse.touch(layout, f);
+                if *weight > 0.0 {
+                    fine.touch(layout, f);
+                }
+            }
+            Prepared::Box(fp) => area::touch(fp, layout, f),
+            Prepared::Gaussian(e) => e.touch(layout, f),
+            Prepared::Reference(g) => g.touch(layout, f),
         }
     }
 
-    /// The filtered value: premultiplied RGBA in `[0, 1]`.
+    /// The filtered value: premultiplied linear RGBA, to be bounded and
+    /// converted by [`colour::finish`].
     pub fn eval<S: TileSource + ?Sized>(
         &self,
         layout: &Pyramid,
@@ -120,7 +219,17 @@ impl Prepared {
         match self {
             Prepared::Point(t) => point::eval(t, layout, source),
             Prepared::Bilinear(t) => bilinear::eval(t, layout, source),
-            Prepared::Area(fp) => area::eval(fp, layout, source, scratch),
+            Prepared::Trilinear(coarse, fine, weight) => {
+                let a = bilinear::eval(coarse, layout, source);
+                if *weight <= 0.0 {
+                    return a;
+                }
+                let b = bilinear::eval(fine, layout, source);
+                std::array::from_fn(|k| a[k] + (b[k] - a[k]) * weight)
+            }
+            Prepared::Box(fp) => area::eval(fp, layout, source, scratch),
+            Prepared::Gaussian(e) => e.eval(layout, source),
+            Prepared::Reference(g) => g.eval(layout, source),
         }
     }
 }
@@ -136,17 +245,6 @@ pub struct Scratch {
 fn texels(layout: &Pyramid, level: u32, uv: [f64; 2]) -> [f64; 2] {
     let (x, y) = layout.uv_to_texel(level, uv[0], uv[1]);
     [x, y]
-}
-
-#[inline]
-fn unorm(p: [u8; 4]) -> [f32; 4] {
-    const S: f32 = 1.0 / 255.0;
-    [
-        p[0] as f32 * S,
-        p[1] as f32 * S,
-        p[2] as f32 * S,
-        p[3] as f32 * S,
-    ]
 }
 
 #[cfg(test)]
@@ -184,7 +282,7 @@ mod tests {
             assert_eq!(Filter::parse(f.name()).unwrap(), f);
             assert_eq!(Filter::parse(&f.name().to_uppercase()).unwrap(), f);
         }
-        for bad in ["", "gaussian", "bilinear2", "b o x"] {
+        for bad in ["", "gauss", "bilinear2", "b o x"] {
             let err = Filter::parse(bad).unwrap_err();
             assert!(
                 matches!(err, Error::UnknownFilter(ref n) if n == bad),
@@ -214,7 +312,7 @@ mod tests {
         let mut scratch = Scratch::default();
         let a = filter.eval(&fp, &Pyramid::new(layout), &full, &mut scratch);
         let b = filter.eval(&fp, &Pyramid::new(layout), &Only(keys), &mut scratch);
-        prop_assert_eq!(a, b);
+        prop_assert_eq!(a, b, "{:?} {:?}", filter, fp);
         prop_assert!(a.iter().all(|x| x.is_finite() && (0.0..=1.0).contains(x)));
         Ok(())
     }
@@ -263,7 +361,7 @@ mod tests {
     proptest! {
         #[test]
         fn every_filter_reads_only_what_it_touches(
-            quad in quads(), f in 0usize..3, wu in 0usize..3, wv in 0usize..3,
+            quad in quads(), f in 0usize..6, wu in 0usize..3, wv in 0usize..3,
         ) {
             touch_covers_eval(Filter::ALL[f], world([WRAPS[wu], WRAPS[wv]]), quad)?;
         }
@@ -272,7 +370,7 @@ mod tests {
         /// reads only the tiles it lists.
         #[test]
         fn extreme_quads_stay_finite_and_bounded(
-            quad in extreme_quads(), f in 0usize..3, wu in 0usize..3, wv in 0usize..3,
+            quad in extreme_quads(), f in 0usize..6, wu in 0usize..3, wv in 0usize..3,
         ) {
             let layout = world([WRAPS[wu], WRAPS[wv]]);
             let source = Synthetic::new(layout, hashed_texel);
@@ -292,7 +390,7 @@ mod tests {
         /// black).
         #[test]
         fn constant_colour_is_returned_exactly(
-            quad in quads(), f in 0usize..3, wu in 0usize..2, wv in 0usize..2,
+            quad in quads(), f in 0usize..6, wu in 0usize..2, wv in 0usize..2,
             r in 0u8..=255, g in 0u8..=255, b in 0u8..=255, a in 0u8..=255,
         ) {
             let colour = [r.min(a), g.min(a), b.min(a), a];
@@ -300,7 +398,7 @@ mod tests {
             let source = Synthetic::new(layout, move |_, _, _| colour);
             let fp = footprint::footprint(&quad, level0(&layout), layout.max_level(), 32.0).unwrap();
             let got = Filter::ALL[f].eval(&fp, &Pyramid::new(layout), &source, &mut Scratch::default());
-            let want = unorm(colour);
+            let want = crate::colour::decode(colour);
             for c in 0..4 {
                 prop_assert!((got[c] - want[c]).abs() <= 1e-5, "{:?}: {:?} vs {:?}", Filter::ALL[f], got, want);
             }
@@ -327,7 +425,7 @@ mod tests {
             let quad = parallelogram(c, [side, 0.0], [0.0, side_v]);
             let fp = footprint::footprint(&quad, level0(&layout), 12, 32.0).unwrap();
             assert_eq!(fp.level, level);
-            let want = unorm(source.at(level, i, j));
+            let want = crate::colour::decode(source.at(level, i, j));
             assert_eq!(
                 Filter::Point.eval(&fp, &Pyramid::new(layout), &source, &mut scratch),
                 want
@@ -353,7 +451,9 @@ mod tests {
         assert_eq!(fp.level, 2);
         let got =
             Filter::Bilinear.eval(&fp, &Pyramid::new(layout), &source, &mut Scratch::default());
-        assert!((got[0] * 255.0 - 32.5).abs() < 1e-4, "{got:?}");
+        // Interpolated in linear light.
+        let (lo, hi) = (crate::colour::DECODE[30], crate::colour::DECODE[40]);
+        assert!((got[0] - (lo + 0.25 * (hi - lo))).abs() < 1e-6, "{got:?}");
     }
 
     /// Area of the parallelogram's part with `x >= edge` (in texels), by

@@ -1,13 +1,13 @@
 //! The texel under the centre.
 
-use super::{Taps, texels, unorm};
-use crate::footprint::Footprint;
+use super::{Taps, texels};
+use crate::colour::decode;
 use crate::pyramid::Pyramid;
 use crate::source::{TileSource, Window, plan};
 use vtex_proto::tiling::{Layout, TexelRect};
 
-pub(super) fn prepare(fp: &Footprint, layout: &Pyramid) -> Taps {
-    let [x, y] = texels(layout, fp.level, fp.center);
+pub(super) fn prepare(center: [f64; 2], level: u32, layout: &Pyramid) -> Taps {
+    let [x, y] = texels(layout, level, center);
     let (i, j) = (Layout::texel_index(x), Layout::texel_index(y));
     let rect = TexelRect {
         x0: i,
@@ -16,16 +16,16 @@ pub(super) fn prepare(fp: &Footprint, layout: &Pyramid) -> Taps {
         y1: j.saturating_add(1),
     };
     Taps {
-        level: fp.level,
+        level,
         i,
         j,
         fx: 0.0,
         fy: 0.0,
-        plan: plan(layout, fp.level, rect),
+        plan: plan(layout, level, rect),
         rect,
     }
 }
 
 pub(super) fn eval<S: TileSource + ?Sized>(taps: &Taps, layout: &Pyramid, src: &S) -> [f32; 4] {
-    unorm(Window::planned(layout, taps.level, taps.plan, src).texel(taps.i, taps.j))
+    decode(Window::planned(layout, taps.level, taps.plan, src).texel(taps.i, taps.j))
 }

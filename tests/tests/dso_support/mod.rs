@@ -118,7 +118,7 @@ pub fn cdylib_dir() -> PathBuf {
     let profile = profile_dir();
     for dir in [profile.join("deps"), profile.clone()] {
         if dir.join("libvtex_client.so").is_file() {
-            assert_fresh(&dir.join("libvtex_client.so"), &profile.join("deps"));
+            assert_fresh(&dir.join("libvtex_client.so"));
             return dir;
         }
     }
@@ -130,26 +130,40 @@ pub fn cdylib_dir() -> PathBuf {
 }
 
 /// The .so has one name for every build of the crate, so an older build can
-/// be left beside a newer rlib: refuse to test C against stale code.
-fn assert_fresh(so: &Path, deps: &Path) {
-    let modified = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
-    let newest_rlib = std::fs::read_dir(deps)
-        .into_iter()
-        .flatten()
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| {
-            p.file_name()
-                .and_then(|n| n.to_str())
-                .is_some_and(|n| n.starts_with("libvtex_client-") && n.ends_with(".rlib"))
+/// be left behind by a build of other targets: refuse to test C against code
+/// older than the client's sources.
+fn assert_fresh(so: &Path) {
+    fn newest(dir: &Path) -> Option<std::time::SystemTime> {
+        std::fs::read_dir(dir)
+            .ok()?
+            .flatten()
+            .filter_map(|e| {
+                let path = e.path();
+                if path.is_dir() {
+                    newest(&path)
+                } else {
+                    e.metadata().and_then(|m| m.modified()).ok()
+                }
+            })
+            .max()
+    }
+    let client = repo_root().join("client-dso");
+    let sources = [client.join("src"), client.join("Cargo.toml")]
+        .iter()
+        .filter_map(|p| {
+            if p.is_dir() {
+                newest(p)
+            } else {
+                std::fs::metadata(p).and_then(|m| m.modified()).ok()
+            }
         })
-        .filter_map(|p| modified(&p))
         .max();
-    if let (Some(so_time), Some(rlib_time)) = (modified(so), newest_rlib) {
+    let built = std::fs::metadata(so).and_then(|m| m.modified()).ok();
+    if let (Some(built), Some(sources)) = (built, sources) {
         assert!(
-            so_time + std::time::Duration::from_secs(60) >= rlib_time,
-            "{} is older than the client's rlib: run `cargo build -p vtex-client` (or the whole \
-             `cargo test --workspace --all-targets`) so the C tests load the current code",
+            built >= sources,
+            "{} is older than the client's sources: run `cargo build -p vtex-client` (or the \
+             whole `cargo test --workspace --all-targets`) so the C tests load the current code",
             so.display()
         );
     }
