@@ -1,5 +1,5 @@
 //! Lookup cost: ns per lookup on L1 hits (a coherent batch of 256, as one
-//! 16 x 16 grid), and the per-grid cost of a batch that misses the L1 (one
+//! 16 x 16 grid, of opaque random texels; and incoherent batches over 360 MB), and the per-grid cost of a batch that misses the L1 (one
 //! GetTiles round trip to a daemon whose own cache is warm).
 #![allow(clippy::unwrap_used)]
 
@@ -60,6 +60,11 @@ fn filled_cache(texture: &Texture, filter: Filter, quads: &[Quad]) -> TileCache 
                             state ^= state << 17;
                             state as u8
                         })
+                        .collect();
+                    // Opaque, as a map is (translucent texels take a slower decode).
+                    let texels: Vec<u8> = texels
+                        .chunks(4)
+                        .flat_map(|p| [p[0], p[1], p[2], 255])
                         .collect();
                     cache.insert(Arc::new(Tile {
                         key,

@@ -3,6 +3,8 @@
 //! are resolved once per batch; the per-lookup path only searches the
 //! batch's few tiles.
 
+use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 use std::sync::Arc;
 
 use vtex_proto::tiling::TileKey;
@@ -13,7 +15,7 @@ use crate::colour;
 use crate::error::{Error, Result};
 use crate::filter::{Prepared, Scratch, Settings};
 use crate::footprint::{self, Quad};
-use crate::source::TileSource;
+use crate::source::{Planner, TileSource};
 
 /// What a batch did.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -26,6 +28,21 @@ pub struct Outcome {
     pub nonfinite: usize,
 }
 
+/// Working memory of a batch, kept per thread so a batch allocates nothing
+/// once warm.
+#[derive(Default)]
+struct Buffers {
+    /// Lookups waiting for tiles the L1 lacked: (index, lookup).
+    pending: Vec<(usize, Prepared)>,
+    tiles: BatchTiles,
+    missing: Vec<TileKey>,
+    scratch: Scratch,
+}
+
+thread_local! {
+    static BUFFERS: std::cell::RefCell<Buffers> = std::cell::RefCell::default();
+}
+
 /// Runs a batch. `fetch` is called at most once, with the keys the cache
 /// lacks, and must return exactly those tiles.
 pub fn run(
@@ -36,98 +53,211 @@ pub fn run(
     cache: &TileCache,
     fetch: impl FnOnce(&[TileKey]) -> Result<Vec<Arc<Tile>>>,
 ) -> Result<Outcome> {
+    // Taken, not borrowed: a fetch that re-enters on this thread (or a
+    // panic) costs fresh buffers, never a double borrow.
+    let mut buffers = BUFFERS.with(|b| std::mem::take(&mut *b.borrow_mut()));
+    let outcome = run_with(&mut buffers, texture, settings, quads, out, cache, fetch);
+    buffers.tiles.clear();
+    buffers.pending.clear();
+    buffers.missing.clear();
+    BUFFERS.with(|b| *b.borrow_mut() = buffers);
+    outcome
+}
+
+/// One pass over the lookups: each is prepared, its tiles resolved (the
+/// batch's own set first, the L1 once per distinct tile) and, when all are
+/// there, filtered at once. Lookups missing a tile wait; the tiles they lack
+/// are fetched in one request and they are filtered after.
+fn run_with(
+    buffers: &mut Buffers,
+    texture: &Texture,
+    settings: &Settings,
+    quads: &[Quad],
+    out: &mut [[f32; 4]],
+    cache: &TileCache,
+    fetch: impl FnOnce(&[TileKey]) -> Result<Vec<Arc<Tile>>>,
+) -> Result<Outcome> {
     debug_assert_eq!(quads.len(), out.len());
     let layout = &texture.pyramid;
-    let lookups: Vec<Option<Prepared>> = quads
-        .iter()
-        .map(|q| {
-            footprint::footprint_scaled(
-                q,
-                texture.level0,
-                layout.max_level(),
-                settings.max_anisotropy,
-                settings.width,
-            )
-            .map(|fp| settings.filter.prepare(&fp, layout))
-        })
-        .collect();
-
-    let mut wanted: Vec<(u32, u64, u64)> = Vec::new();
-    for lookup in lookups.iter().flatten() {
+    let Buffers {
+        pending,
+        tiles,
+        missing,
+        scratch,
+    } = buffers;
+    let area = settings.filter.covers_area();
+    let mut planner = Planner::default();
+    let mut nonfinite = 0;
+    for (index, (q, out)) in quads.iter().zip(out.iter_mut()).enumerate() {
+        let Some(fp) = footprint::footprint_for(
+            q,
+            texture.level0,
+            layout.max_level(),
+            settings.max_anisotropy,
+            settings.width,
+            area,
+        ) else {
+            nonfinite += 1;
+            *out = [0.0; 4];
+            continue;
+        };
+        let lookup = settings.filter.prepare_with(&fp, layout, &mut planner);
+        let mut ready = true;
         lookup.touch(layout, &mut |level, x, y| {
-            // Neighbouring lookups mostly repeat the previous tile.
-            if wanted.last() != Some(&(level, x, y)) {
-                wanted.push((level, x, y));
-            }
+            ready &= tiles.resolve((level, x, y), texture.id, cache, missing);
         });
-    }
-    wanted.sort_unstable();
-    wanted.dedup();
-
-    let key = |(level, x, y): (u32, u64, u64)| TileKey {
-        texture: texture.id,
-        level,
-        x,
-        y,
-    };
-    let mut tiles = Vec::with_capacity(wanted.len());
-    let mut missing = Vec::new();
-    for &w in &wanted {
-        match cache.get(&key(w)) {
-            Some(tile) => tiles.push((w, tile)),
-            None => missing.push(key(w)),
+        if ready {
+            *out = colour::finish(lookup.eval(layout, &*tiles, scratch), settings.output);
+        } else {
+            pending.push((index, lookup));
         }
     }
     let fetched = missing.len();
     if !missing.is_empty() {
-        for tile in fetch(&missing)? {
+        for tile in fetch(missing)? {
             if !missing.contains(&tile.key) {
                 return Err(Error::Protocol(format!("unexpected tile {:?}", tile.key)));
             }
             cache.insert(Arc::clone(&tile));
-            tiles.push(((tile.key.level, tile.key.x, tile.key.y), tile));
+            tiles.fill(tile);
         }
-        tiles.sort_unstable_by_key(|(w, _)| *w);
-    }
-
-    let source = BatchTiles { tiles };
-    let mut scratch = Scratch::default();
-    let mut nonfinite = 0;
-    for (lookup, out) in lookups.iter().zip(out.iter_mut()) {
-        *out = match lookup {
-            Some(lookup) => {
-                colour::finish(lookup.eval(layout, &source, &mut scratch), settings.output)
-            }
-            None => {
-                nonfinite += 1;
-                [0.0; 4]
-            }
-        };
+        for (index, lookup) in pending.iter() {
+            out[*index] = colour::finish(lookup.eval(layout, &*tiles, scratch), settings.output);
+        }
     }
     Ok(Outcome {
-        tiles: wanted.len(),
+        tiles: tiles.len(),
         fetched,
         nonfinite,
     })
 }
 
-/// The tiles of one batch, sorted by (level, x, y).
+type Where = (u32, u64, u64);
+
+/// The tiles one batch has resolved (present, or known missing from the L1),
+/// with the last one found first: neighbouring lookups share tiles.
+#[derive(Default)]
 struct BatchTiles {
-    tiles: Vec<((u32, u64, u64), Arc<Tile>)>,
+    entries: Vec<(Where, Option<Arc<Tile>>)>,
+    last: std::cell::Cell<usize>,
+    /// Positions in `entries`, kept once there are more than `LINEAR` (an
+    /// incoherent batch, e.g. a ray tracer's, touches hundreds of tiles).
+    index: HashMap<Where, usize, BuildHasherDefault<MixHasher>>,
+}
+
+/// Entries searched linearly before the index is used.
+const LINEAR: usize = 16;
+
+/// A multiply-rotate hash of a few integers: keys are ours, not an
+/// attacker's, and SipHash would cost more than the search it saves.
+#[derive(Default)]
+struct MixHasher(u64);
+
+impl Hasher for MixHasher {
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(b as u64);
+        }
+    }
+
+    #[inline]
+    fn write_u32(&mut self, v: u32) {
+        self.write_u64(v as u64);
+    }
+
+    #[inline]
+    fn write_u64(&mut self, v: u64) {
+        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x517C_C1B7_2722_0A95);
+    }
+
+    fn finish(&self) -> u64 {
+        self.0
+    }
+}
+
+impl BatchTiles {
+    fn clear(&mut self) {
+        self.entries.clear();
+        self.index.clear();
+        self.last.set(0);
+    }
+
+    fn push(&mut self, want: Where, tile: Option<Arc<Tile>>) {
+        self.entries.push((want, tile));
+        let at = self.entries.len() - 1;
+        if self.entries.len() > LINEAR {
+            if self.index.is_empty() {
+                for (k, (w, _)) in self.entries.iter().enumerate() {
+                    self.index.insert(*w, k);
+                }
+            } else {
+                self.index.insert(want, at);
+            }
+        }
+        self.last.set(at);
+    }
+
+    fn len(&self) -> usize {
+        self.entries.len()
+    }
+
+    #[inline]
+    fn find(&self, want: Where) -> Option<usize> {
+        let last = self.last.get();
+        if self.entries.get(last).is_some_and(|(k, _)| *k == want) {
+            return Some(last);
+        }
+        let found = if self.entries.len() > LINEAR {
+            *self.index.get(&want)?
+        } else {
+            self.entries.iter().position(|(k, _)| *k == want)?
+        };
+        self.last.set(found);
+        Some(found)
+    }
+
+    /// Whether the tile is present, asking the L1 the first time (a miss is
+    /// remembered and its key added to `missing`).
+    #[inline]
+    fn resolve(
+        &mut self,
+        want: Where,
+        texture: u64,
+        cache: &TileCache,
+        missing: &mut Vec<TileKey>,
+    ) -> bool {
+        if let Some(at) = self.find(want) {
+            return self.entries[at].1.is_some();
+        }
+        let key = TileKey {
+            texture,
+            level: want.0,
+            x: want.1,
+            y: want.2,
+        };
+        let tile = cache.get(&key);
+        if tile.is_none() {
+            missing.push(key);
+        }
+        let present = tile.is_some();
+        self.push(want, tile);
+        present
+    }
+
+    /// A fetched tile takes the place of its miss.
+    fn fill(&mut self, tile: Arc<Tile>) {
+        let want = (tile.key.level, tile.key.x, tile.key.y);
+        match self.find(want) {
+            Some(at) => self.entries[at].1 = Some(tile),
+            None => self.push(want, Some(tile)),
+        }
+    }
 }
 
 impl TileSource for BatchTiles {
     #[inline]
     fn tile(&self, level: u32, x: u64, y: u64) -> Option<&[u8]> {
-        let want = (level, x, y);
-        let found = if self.tiles.len() <= 4 {
-            self.tiles.iter().find(|(k, _)| *k == want)
-        } else {
-            self.tiles
-                .binary_search_by(|(k, _)| k.cmp(&want))
-                .ok()
-                .map(|at| &self.tiles[at])
-        };
-        found.map(|(_, t)| &t.texels[..])
+        let at = self.find((level, x, y))?;
+        self.entries[at].1.as_ref().map(|t| &t.texels[..])
     }
 }

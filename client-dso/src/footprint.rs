@@ -186,12 +186,15 @@ pub const MAX_EXTENT: f64 = 4.0;
 pub const CENTER_LIMIT: f64 = (1u64 << 20) as f64;
 
 /// Keeps the arithmetic of every later step finite and its work bounded.
+#[inline]
 fn bounded(center: [f64; 2], a: [f64; 2], b: [f64; 2]) -> ([f64; 2], [f64; 2], [f64; 2]) {
-    let widest = length(a).max(length(b));
-    let shrink = if widest > MAX_EXTENT {
-        MAX_EXTENT / widest
-    } else {
+    let squared = |v: [f64; 2]| v[0] * v[0] + v[1] * v[1];
+    let limit = MAX_EXTENT * MAX_EXTENT;
+    // Squares first (no root on the common path); NaN or overflow falls through.
+    let shrink = if squared(a) <= limit && squared(b) <= limit {
         1.0
+    } else {
+        MAX_EXTENT / length(a).max(length(b))
     };
     (
         center.map(|c| c.clamp(-CENTER_LIMIT, CENTER_LIMIT)),
@@ -221,6 +224,21 @@ pub fn footprint_scaled(
     max_anisotropy: f64,
     width: f64,
 ) -> Option<Footprint> {
+    footprint_for(quad, level0_texels, max_level, max_anisotropy, width, true)
+}
+
+/// As [`footprint_scaled`]; with `area` false (isotropic filters, which read
+/// only `lod`) `level` is the nearest level and `probes` 1, skipping the
+/// anisotropic level's arithmetic.
+#[inline]
+pub fn footprint_for(
+    quad: &Quad,
+    level0_texels: (f64, f64),
+    max_level: u32,
+    max_anisotropy: f64,
+    width: f64,
+    area: bool,
+) -> Option<Footprint> {
     let (center, a, b) = axes(quad)?;
     let width = if width.is_finite() && width >= 0.0 {
         width
@@ -234,16 +252,21 @@ pub fn footprint_scaled(
     if !(at.iter().chain(&bt).all(|x| x.is_finite())) {
         return None;
     }
-    let (level, probes) = level_and_probes(at, bt, max_level, max_anisotropy);
     let (la, lb) = (at[0] * at[0] + at[1] * at[1], bt[0] * bt[0] + bt[1] * bt[1]);
     let (major, minor) = if la >= lb { (a, b) } else { (b, a) };
+    let lod = lod(length(if la >= lb { at } else { bt }), max_level);
+    let (level, probes) = if area {
+        level_and_probes(at, bt, max_level, max_anisotropy)
+    } else {
+        ((lod + 0.5) as u32, 1)
+    };
     Some(Footprint {
         center,
         major,
         minor,
         level,
         probes,
-        lod: lod(length(if la >= lb { at } else { bt }), max_level),
+        lod,
         max_anisotropy: anisotropy_cap(max_anisotropy),
     })
 }

@@ -7,6 +7,7 @@
 //! - [`filter`]: point, bilinear, trilinear, box, gaussian and reference over
 //!   any [`TileSource`]; [`colour`]: sRGB decoding, filtering in linear light.
 //! - [`source`], [`pyramid`]: which tile a texel rectangle is read from.
+//! - [`bitmap`]: the bitmap baseline, a mip-mapped bitmap cut into tiles.
 //! - [`cache`]: the L1, shared by threads, bounded in bytes.
 //! - [`batch`]: one grid's lookups with at most one request.
 //! - [`client`]: the connection (own runtime, deadlines, fork detection).
@@ -16,9 +17,9 @@
 #![cfg_attr(test, allow(clippy::unwrap_used))]
 
 pub mod batch;
+pub mod bitmap;
 pub mod cache;
 pub mod client;
-pub mod colour;
 pub mod error;
 #[allow(unsafe_code)]
 mod ffi;
@@ -33,4 +34,4 @@ pub use error::{Error, Status};
 pub use filter::{Filter, Settings};
 pub use footprint::{Footprint, Quad};
 pub use source::TileSource;
-pub use vtex_proto::tiling;
+pub use vtex_proto::{colour, tiling};

@@ -52,6 +52,42 @@ pub fn plan(layout: &Pyramid, level: u32, rect: TexelRect) -> Plan {
     }
 }
 
+/// [`plan`] with a memory: lookups in a run mostly fall in the tile the last
+/// one was planned onto, and any rectangle inside that tile's pixels (gutters
+/// included, in the same period) can be read from it, so the planning — two
+/// searches along the axes — is skipped for them.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Planner {
+    /// Per level parity (trilinear lookups alternate two levels): the level,
+    /// the level texel of the tile's first pixel (shifted into the period
+    /// last planned), and the plan.
+    last: [Option<(u32, i64, i64, Plan)>; 2],
+}
+
+impl Planner {
+    #[inline]
+    pub fn plan(&mut self, layout: &Pyramid, level: u32, rect: TexelRect) -> Plan {
+        let side = layout.tile_side() as i64;
+        let slot = &mut self.last[(level & 1) as usize];
+        if let Some((l, ox, oy, plan)) = *slot {
+            if l == level
+                && rect.x0 >= ox
+                && rect.y0 >= oy
+                && rect.x1 <= ox + side
+                && rect.y1 <= oy + side
+            {
+                return plan;
+            }
+        }
+        let made = plan(layout, level, rect);
+        if let Plan::One { x, y, shift } = made {
+            let (tx, ty) = layout.tile_origin(x, y);
+            *slot = Some((level, tx - shift.0, ty - shift.1, made));
+        }
+        made
+    }
+}
+
 /// Calls `f` with every tile `plan` would read for `rect`.
 pub fn touch(layout: &Pyramid, level: u32, rect: TexelRect, f: &mut impl FnMut(u32, u64, u64)) {
     match plan(layout, level, rect) {
@@ -127,6 +163,37 @@ impl<'a, S: TileSource + ?Sized> Window<'a, S> {
             level,
             source,
         }
+    }
+
+    /// Texels `(i, j)`, `(i+1, j)`, `(i, j+1)`, `(i+1, j+1)`: one range check
+    /// for the four on the common path.
+    #[inline]
+    pub fn quad(&self, i: i64, j: i64) -> [[u8; 4]; 4] {
+        if let WindowKind::Tile {
+            texels,
+            side,
+            ox,
+            oy,
+        } = self.kind
+        {
+            let (di, dj) = (i.wrapping_sub(ox) as u64, j.wrapping_sub(oy) as u64);
+            if di + 1 < side as u64 && dj + 1 < side as u64 {
+                let at = (dj as usize * side + di as usize) * 4;
+                let below = at + side * 4;
+                if let (Some(top), Some(bottom)) =
+                    (texels.get(at..at + 8), texels.get(below..below + 8))
+                {
+                    let px = |s: &[u8], k: usize| [s[k], s[k + 1], s[k + 2], s[k + 3]];
+                    return [px(top, 0), px(top, 4), px(bottom, 0), px(bottom, 4)];
+                }
+            }
+        }
+        [
+            self.texel(i, j),
+            self.texel(i + 1, j),
+            self.texel(i, j + 1),
+            self.texel(i + 1, j + 1),
+        ]
     }
 
     /// Texel `(i, j)`, which must lie inside the rectangle the window was made

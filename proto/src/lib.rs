@@ -4,8 +4,10 @@
 //!   generated from `vtex.proto` at build time by a pure-Rust compiler.
 //! - [`tiling`]: the tile/level addressing both sides must agree on, as pure
 //!   functions over numbers.
+//! - [`colour`]: the tiles' colour encoding (sRGB) and its linear values.
 #![forbid(unsafe_code)]
 
+pub mod colour;
 pub mod tiling;
 
 /// Generated from `proto/vtex.proto` (package `vtex.v1`).

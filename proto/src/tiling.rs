@@ -248,7 +248,11 @@ impl Layout {
         if coordinate.is_nan() {
             return 0;
         }
-        coordinate.floor().clamp(-LIMIT, LIMIT) as i64
+        // Floor by truncation and a correction: `f64::floor` is a libm call
+        // on baseline x86-64, and this runs several times per lookup.
+        let c = coordinate.clamp(-LIMIT, LIMIT);
+        let t = c as i64;
+        if (t as f64) > c { t - 1 } else { t }
     }
 
     /// The texel of the level that index `(i, j)` refers to under the wrap
@@ -576,6 +580,26 @@ mod tests {
                 layout.wrap_texel(level, Layout::texel_index(x), 0),
                 Some((0, 0))
             );
+        }
+    }
+
+    #[test]
+    fn texel_index_is_the_floor() {
+        for x in [
+            -2.5,
+            -1.0,
+            -0.5,
+            -0.0,
+            0.0,
+            0.25,
+            1.0,
+            1.5,
+            4503599627370495.5,
+            -4503599627370495.5,
+            1e18,
+            -1e18,
+        ] {
+            assert_eq!(Layout::texel_index(x), x.floor() as i64, "{x}");
         }
     }
 

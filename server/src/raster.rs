@@ -17,6 +17,7 @@
 use std::ops::Range;
 
 use tiny_skia::{Pixmap, Transform};
+use vtex_proto::colour;
 use vtex_proto::tiling::{Layout, LevelSize};
 
 use crate::draw::{self, LevelScale};
@@ -69,6 +70,21 @@ pub fn rasterise_tile_with(
     rasterise(renderer, texture, level, x, y).map(|(tile, _)| tile)
 }
 
+/// [`rasterise_tile`] anti-aliased in linear light: the tile's texels are
+/// rendered `2^factor_log2` times finer on each axis and each texel is the
+/// mean of its sub-texels in linear light (tiny-skia blends anti-aliased
+/// edges in sRGB, which darkens detail finer than a texel). Costs about
+/// `4^factor_log2` times the plain tile.
+pub fn rasterise_tile_supersampled(
+    texture: &Texture,
+    level: u32,
+    x: u64,
+    y: u64,
+    factor_log2: u32,
+) -> Result<Vec<u8>, RasterError> {
+    rasterise_at(Renderer::Scene, texture, level, x, y, factor_log2).map(|(tile, _)| tile)
+}
+
 /// [`rasterise_tile`], and how many parts of the tile resvg drew (exact at
 /// moderate levels only), for the daemon's counters.
 pub fn rasterise_tile_counting_fallbacks(
@@ -86,6 +102,20 @@ fn rasterise(
     level: u32,
     x: u64,
     y: u64,
+) -> Result<(Vec<u8>, usize), RasterError> {
+    rasterise_at(renderer, texture, level, x, y, 0)
+}
+
+/// Largest supersampling: 16 × 16 sub-texels.
+pub const MAX_SUPERSAMPLE_LOG2: u32 = 4;
+
+fn rasterise_at(
+    renderer: Renderer,
+    texture: &Texture,
+    level: u32,
+    x: u64,
+    y: u64,
+    factor_log2: u32,
 ) -> Result<(Vec<u8>, usize), RasterError> {
     let layout = &texture.layout;
     if !layout.contains(&vtex_proto::tiling::TileKey {
@@ -111,11 +141,31 @@ fn rasterise(
     let mut fallbacks = 0;
     for window_y in source_windows(&rows) {
         for window_x in source_windows(&columns) {
-            let window = render_window(renderer, texture, size, &window_x, &window_y)?;
-            fallbacks += window.fallbacks;
-            gather(
-                &mut tile, side, &window, &window_x, &window_y, &columns, &rows,
-            );
+            if factor_log2 == 0 {
+                let window = render_window(renderer, texture, size, &window_x, &window_y)?;
+                fallbacks += window.fallbacks;
+                gather(
+                    &mut tile, side, &window, &window_x, &window_y, &columns, &rows,
+                );
+            } else {
+                let k = 1u64 << factor_log2.min(MAX_SUPERSAMPLE_LOG2);
+                let fine = LevelSize {
+                    width: size.width * k,
+                    height: size.height * k,
+                };
+                let scaled = |r: &Range<u64>| r.start * k..r.end * k;
+                let window = render_window(
+                    renderer,
+                    texture,
+                    fine,
+                    &scaled(&window_x),
+                    &scaled(&window_y),
+                )?;
+                fallbacks += window.fallbacks;
+                gather_downsampled(
+                    &mut tile, side, &window, k, &window_x, &window_y, &columns, &rows,
+                );
+            }
         }
     }
     Ok((tile, fallbacks))
@@ -217,6 +267,69 @@ fn gather(
             };
             let s = (sx as i64 - ox) as usize * 4;
             dst_row[i * 4..i * 4 + 4].copy_from_slice(&src_row[s..s + 4]);
+        }
+    }
+}
+
+/// As [`gather`] from a window `k` times finer: each pixel the mean of its
+/// `k × k` sub-texels, in linear light (premultiplied).
+#[allow(clippy::too_many_arguments)]
+fn gather_downsampled(
+    tile: &mut [u8],
+    side: u32,
+    window: &Window,
+    k: u64,
+    xs: &Range<u64>,
+    ys: &Range<u64>,
+    columns: &[Option<u64>],
+    rows: &[Option<u64>],
+) {
+    let data = window.pixmap.data();
+    let stride = window.pixmap.width() as usize * 4;
+    let (ox, oy) = window.origin;
+    let share = 1.0 / (k * k) as f32;
+    for (j, row) in rows.iter().enumerate() {
+        let Some(sy) = row.filter(|sy| ys.contains(sy)) else {
+            continue;
+        };
+        let dst_row = &mut tile[j * side as usize * 4..][..side as usize * 4];
+        for (i, column) in columns.iter().enumerate() {
+            let Some(sx) = column.filter(|sx| xs.contains(sx)) else {
+                continue;
+            };
+            let mut sum = [0.0f32; 4];
+            for b in 0..k {
+                let fy = (sy * k + b) as i64 - oy;
+                let src_row = &data[fy as usize * stride..][..stride];
+                for a in 0..k {
+                    let fx = ((sx * k + a) as i64 - ox) as usize * 4;
+                    let p = colour::decode([
+                        src_row[fx],
+                        src_row[fx + 1],
+                        src_row[fx + 2],
+                        src_row[fx + 3],
+                    ]);
+                    for c in 0..4 {
+                        sum[c] += p[c];
+                    }
+                }
+            }
+            let alpha = sum[3] * share;
+            let code = |c: f32| {
+                if alpha > 0.0 {
+                    let unpremultiplied = (c * share / alpha).min(1.0);
+                    ((colour::encode_u8(unpremultiplied) as f32 * alpha).round() as u8)
+                        .min((alpha * 255.0).round() as u8)
+                } else {
+                    0
+                }
+            };
+            dst_row[i * 4..i * 4 + 4].copy_from_slice(&[
+                code(sum[0]),
+                code(sum[1]),
+                code(sum[2]),
+                (alpha * 255.0).round() as u8,
+            ]);
         }
     }
 }

@@ -269,3 +269,45 @@ async fn non_scaling_strokes_keep_their_width_in_texels() {
         }
     }
 }
+
+/// Stripes a quarter texel wide, black and white: the plain tile blends
+/// their anti-aliased edges in sRGB, the supersampled one averages light, so
+/// its texels are half light (sRGB code 188), not the encoded mean (128).
+#[tokio::test]
+async fn supersampled_tiles_average_sub_texel_detail_in_linear_light() {
+    let mut svg = String::from(
+        r##"<svg xmlns="http://www.w3.org/2000/svg" width="256" height="256" data-vtex-wrap="clamp clamp"><rect width="256" height="256" fill="#fff"/>"##,
+    );
+    for i in 0..512 {
+        svg.push_str(&format!(
+            r##"<rect x="{}" y="0" width="0.25" height="256" fill="#000"/>"##,
+            i as f64 * 0.5
+        ));
+    }
+    svg.push_str("</svg>");
+    let dir = scratch("stripes.svg", &svg);
+    let texture = open(dir.path(), "stripes.svg", 4).await;
+    let side = texture.layout.tile_side() as usize;
+    let centre = |tile: &[u8]| {
+        let at = ((side / 2) * side + side / 2) * 4;
+        tile[at]
+    };
+    let plain = rasterise_tile(&texture, 0, 0, 0).unwrap();
+    let fine = vtexd::raster::rasterise_tile_supersampled(&texture, 0, 0, 0, 2).unwrap();
+    let code = centre(&fine);
+    assert!((186..=190).contains(&code), "supersampled: {code}");
+    // Away from the edges of the canvas, every texel is the same half light.
+    let g = texture.layout.gutter() as usize;
+    for j in g + 2..side - g - 2 {
+        for i in g + 2..side - g - 2 {
+            let at = (j * side + i) * 4;
+            assert_eq!(fine[at], code, "texel {i},{j}");
+            assert_eq!(fine[at + 3], 255);
+        }
+    }
+    let plain = centre(&plain);
+    assert!(
+        plain < 150,
+        "the plain tile averages encoded values: {plain}"
+    );
+}

@@ -3,11 +3,16 @@
 use super::{Taps, texels};
 use crate::colour::decode;
 use crate::pyramid::Pyramid;
-use crate::source::{TileSource, Window, plan};
+use crate::source::{Planner, TileSource, Window};
 use vtex_proto::tiling::{Layout, TexelRect};
 
 /// The 2 x 2 texels and the weights of the far column and row.
-pub(super) fn prepare(center: [f64; 2], level: u32, layout: &Pyramid) -> Taps {
+pub(super) fn prepare(
+    center: [f64; 2],
+    level: u32,
+    layout: &Pyramid,
+    planner: &mut Planner,
+) -> Taps {
     let [x, y] = texels(layout, level, center);
     let (x, y) = (x - 0.5, y - 0.5);
     let (i, j) = (Layout::texel_index(x), Layout::texel_index(y));
@@ -23,7 +28,7 @@ pub(super) fn prepare(center: [f64; 2], level: u32, layout: &Pyramid) -> Taps {
         j,
         fx: (x - i as f64).clamp(0.0, 1.0) as f32,
         fy: (y - j as f64).clamp(0.0, 1.0) as f32,
-        plan: plan(layout, level, rect),
+        plan: planner.plan(layout, level, rect),
         rect,
     }
 }
@@ -31,8 +36,8 @@ pub(super) fn prepare(center: [f64; 2], level: u32, layout: &Pyramid) -> Taps {
 pub(super) fn eval<S: TileSource + ?Sized>(taps: &Taps, layout: &Pyramid, src: &S) -> [f32; 4] {
     let w = Window::planned(layout, taps.level, taps.plan, src);
     let (i, j, fx, fy) = (taps.i, taps.j, taps.fx, taps.fy);
-    let (a, b) = (decode(w.texel(i, j)), decode(w.texel(i + 1, j)));
-    let (c, d) = (decode(w.texel(i, j + 1)), decode(w.texel(i + 1, j + 1)));
+    let [p, q, r, t] = w.quad(i, j);
+    let (a, b, c, d) = (decode(p), decode(q), decode(r), decode(t));
     let mut out = [0.0; 4];
     for k in 0..4 {
         let top = a[k] + (b[k] - a[k]) * fx;

@@ -622,6 +622,10 @@ fn random_batches(batches: impl Iterator<Item = usize>) -> (usize, usize) {
         }
         nonfinite += outcome.nonfinite;
         checked += quads.len();
+        assert_eq!(
+            outcome.fetched, outcome.tiles,
+            "a fresh L1 fetches every tile once"
+        );
         if batch_index % 100 == 0 {
             let sample = &quads[..3];
             let (out, _) = through_batch(&source, &Settings::new(Filter::Reference), sample);

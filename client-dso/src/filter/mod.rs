@@ -28,7 +28,7 @@ use crate::colour::{self, Output};
 use crate::error::Error;
 use crate::footprint::Footprint;
 use crate::pyramid::Pyramid;
-use crate::source::{self, Plan, TileSource};
+use crate::source::{self, Plan, Planner, TileSource};
 use vtex_proto::tiling::TexelRect;
 
 /// A filter, chosen by name.
@@ -89,25 +89,44 @@ impl Filter {
         }
     }
 
+    /// Whether the filter covers the quad's area (and so needs the
+    /// anisotropic level and probe count), rather than sampling at its centre.
+    pub fn covers_area(self) -> bool {
+        matches!(self, Filter::Box | Filter::Gaussian | Filter::Reference)
+    }
+
     /// Everything about one lookup that does not depend on the texels: made
     /// once per lookup, then used to list tiles and to filter.
     pub fn prepare(self, fp: &Footprint, layout: &Pyramid) -> Prepared {
+        self.prepare_with(fp, layout, &mut Planner::default())
+    }
+
+    /// As [`Filter::prepare`], remembering the last tile planned (for a run
+    /// of lookups; see [`Planner`]).
+    #[inline]
+    pub fn prepare_with(self, fp: &Footprint, layout: &Pyramid, planner: &mut Planner) -> Prepared {
         match self {
-            Filter::Point => Prepared::Point(point::prepare(fp.center, fp.nearest_level(), layout)),
-            Filter::Bilinear => {
-                Prepared::Bilinear(bilinear::prepare(fp.center, fp.nearest_level(), layout))
-            }
+            Filter::Point => Prepared::Point(point::prepare(
+                fp.center,
+                fp.nearest_level(),
+                layout,
+                planner,
+            )),
+            Filter::Bilinear => Prepared::Bilinear(bilinear::prepare(
+                fp.center,
+                fp.nearest_level(),
+                layout,
+                planner,
+            )),
             Filter::Trilinear => {
                 let (coarse, fine, weight) = fp.level_pair();
-                Prepared::Trilinear(
-                    bilinear::prepare(fp.center, coarse, layout),
-                    bilinear::prepare(fp.center, fine, layout),
-                    weight,
-                )
+                let coarse = bilinear::prepare(fp.center, coarse, layout, planner);
+                let fine = bilinear::prepare(fp.center, fine, layout, planner);
+                Prepared::Trilinear(coarse, fine, weight)
             }
             Filter::Box => Prepared::Box(*fp),
             Filter::Gaussian => Prepared::Gaussian(gaussian::ellipse(fp, layout)),
-            Filter::Reference => Prepared::Reference(reference::Grid::new(fp, layout)),
+            Filter::Reference => Prepared::Reference(Box::new(reference::Grid::new(fp, layout))),
         }
     }
 
@@ -160,14 +179,14 @@ impl From<Filter> for Settings {
 }
 
 /// A lookup ready to read (see [`Filter::prepare`]).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub enum Prepared {
     Point(Taps),
     Bilinear(Taps),
     Trilinear(Taps, Taps, f32),
     Box(Footprint),
     Gaussian(gaussian::Ellipse),
-    Reference(reference::Grid),
+    Reference(Box<reference::Grid>),
 }
 
 /// Fixed taps on one texel rectangle: its origin, fractional weights and plan.

@@ -3,10 +3,15 @@
 use super::{Taps, texels};
 use crate::colour::decode;
 use crate::pyramid::Pyramid;
-use crate::source::{TileSource, Window, plan};
+use crate::source::{Planner, TileSource, Window};
 use vtex_proto::tiling::{Layout, TexelRect};
 
-pub(super) fn prepare(center: [f64; 2], level: u32, layout: &Pyramid) -> Taps {
+pub(super) fn prepare(
+    center: [f64; 2],
+    level: u32,
+    layout: &Pyramid,
+    planner: &mut Planner,
+) -> Taps {
     let [x, y] = texels(layout, level, center);
     let (i, j) = (Layout::texel_index(x), Layout::texel_index(y));
     let rect = TexelRect {
@@ -21,7 +26,7 @@ pub(super) fn prepare(center: [f64; 2], level: u32, layout: &Pyramid) -> Taps {
         j,
         fx: 0.0,
         fy: 0.0,
-        plan: plan(layout, level, rect),
+        plan: planner.plan(layout, level, rect),
         rect,
     }
 }

@@ -42,6 +42,21 @@ pub fn linear_to_srgb(l: f64) -> f64 {
     }
 }
 
+/// The nearest 8-bit sRGB code of a linear value (clamped to `[0, 1]`),
+/// through a 64 Ki-entry table (one linear step is a twentieth of the
+/// darkest code's).
+#[inline]
+pub fn encode_u8(linear: f32) -> u8 {
+    static TABLE: std::sync::OnceLock<Box<[u8]>> = std::sync::OnceLock::new();
+    let table = TABLE.get_or_init(|| {
+        (0..=u16::MAX)
+            .map(|k| (linear_to_srgb(k as f64 / u16::MAX as f64) * 255.0).round() as u8)
+            .collect()
+    });
+    let index = (linear.clamp(0.0, 1.0) * u16::MAX as f32 + 0.5) as usize;
+    table[index.min(table.len() - 1)]
+}
+
 /// A texel as premultiplied linear RGBA in `[0, 1]`.
 #[inline]
 pub fn decode(p: [u8; 4]) -> [f32; 4] {
@@ -174,6 +189,17 @@ mod tests {
                 assert!((got[3] as f64 - alpha).abs() < 1e-7);
             }
         }
+    }
+
+    #[test]
+    fn every_code_encodes_back_to_itself() {
+        for (code, &linear) in DECODE.iter().enumerate() {
+            assert_eq!(encode_u8(linear) as usize, code);
+        }
+        assert_eq!(
+            (encode_u8(-1.0), encode_u8(f32::NAN), encode_u8(2.0)),
+            (0, 0, 255)
+        );
     }
 
     #[test]
