@@ -5,8 +5,10 @@
 //! the same code). Errors are against `reference` on the vector texture.
 //!
 //! `cargo bench -p vtex-benches --bench filters` writes
-//! `docs/filter-study/{study.md, vector.svg, vector.png, bitmap.svg, bitmap.png}`
-//! and prints the table.
+//! `docs/filter-study/{study.md, vector.svg, vector.png, bitmap.svg, bitmap.png}`,
+//! prints the table, and leaves each scene's pictures (128 × 128, one per
+//! filter and method) in `target/filter-study/`. `VTEX_STUDY_SCENES=country,earth`
+//! runs only the named scenes.
 //!
 //! Timing: L1 hits (every tile already in the in-process cache), batches of
 //! 256 lookups (a 16 × 16 grid of micropolygons each), one thread, footprint
@@ -373,7 +375,14 @@ fn main() {
     std::fs::create_dir_all(&out_dir).unwrap();
     let mut rows = Vec::new();
     let mut bitmaps: Vec<(&str, Texture, TileCache)> = Vec::new();
+    let only = std::env::var("VTEX_STUDY_SCENES").ok();
     for (index, scene) in scenes().iter().enumerate() {
+        if only
+            .as_ref()
+            .is_some_and(|o| !o.split(',').any(|n| n == scene.name))
+        {
+            continue;
+        }
         let started = Instant::now();
         let svg = open(scene);
         let layout = svg.layout;
@@ -509,7 +518,7 @@ fn report(rows: &[Row]) -> String {
     .unwrap();
     writeln!(
         md,
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     )
     .unwrap();
     for r in rows {

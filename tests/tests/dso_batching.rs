@@ -102,3 +102,27 @@ fn eight_threads_get_the_same_results_as_one() {
     );
     assert!(stats.get_tiles_calls <= stats.batches);
 }
+
+/// A lookup's value does not depend on the batch it is in or on what the L1
+/// already holds.
+#[test]
+fn a_lookup_gives_the_same_value_alone_and_in_a_batch() {
+    let daemon = ThreadDaemon::start();
+    let mut quads = texel_grid(3, 250, 120);
+    quads.truncate(64);
+    quads.push([[0.2, 0.2], [0.4, 0.4], [0.6, 0.6], [0.8, 0.8]]);
+    quads.push([[0.1, 0.1], [0.9, 0.1], [0.9, 0.9], [0.1, 0.9]]);
+    for filter in Filter::ALL {
+        let together = {
+            let c = client(&daemon.endpoint());
+            let texture = c.bind(WORLD, None, None).unwrap();
+            c.lookup(&texture, filter, &quads).unwrap()
+        };
+        let c = client(&daemon.endpoint());
+        let texture = c.bind(WORLD, None, None).unwrap();
+        for (q, want) in quads.iter().zip(&together) {
+            let alone = c.lookup(&texture, filter, &[*q]).unwrap()[0];
+            assert_eq!(alone, *want, "{filter:?} {q:?}");
+        }
+    }
+}

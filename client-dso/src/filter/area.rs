@@ -1,9 +1,10 @@
 //! The box filter: the mean of the texels over the quad's area, each texel a
 //! constant unit square. The quad's parallelogram is cut into `probes` slices
 //! along the major axis; each slice's exact coverage of the texel grid is
-//! computed and the covered texels are summed with those weights. Slices are
-//! about one to two texels across at the chosen level, so each reads a few
-//! texels from one tile.
+//! computed and the covered texels are summed with those weights. The level
+//! is [`EXTRA_LEVELS`] finer than the footprint's (fewer for lookups with
+//! more than 16 probes, which bounds the texels covered near 4096), where
+//! slices are 8 to 16 texels across.
 
 use super::coverage::Grid;
 use super::{Scratch, texels};
@@ -21,6 +22,28 @@ const MIN_WIDTH: f64 = 1.0 / 256.0;
 const MAX_CELLS: usize = 4096;
 /// Samples per side when a slice is supersampled.
 const SUPERSAMPLE: usize = 8;
+
+/// Levels finer than the footprint's (where the widened minor axis spans one
+/// to two texels) that the box reads: there it spans 8 to 16, and the mean
+/// of texel means over the quad is close to the mean of the picture (at one
+/// texel across, an edge inside a texel is smeared over all of it).
+pub const EXTRA_LEVELS: u32 = 3;
+/// Texels (about) one lookup may cover: each extra level quadruples them, so
+/// lookups with many probes read fewer extra levels.
+const MAX_COVERED: u32 = 4096;
+
+/// The footprint at the level the box reads (never past the deepest).
+pub(super) fn own_level(fp: &Footprint, layout: &Pyramid) -> Footprint {
+    // Slices cover about 4 texels each at the footprint's level.
+    let mut extra = 0;
+    while extra < EXTRA_LEVELS && fp.probes.max(1) * 4 << (2 * (extra + 1)) <= MAX_COVERED {
+        extra += 1;
+    }
+    Footprint {
+        level: fp.level.saturating_add(extra).min(layout.max_level()),
+        ..*fp
+    }
+}
 
 /// One slice in texel coordinates of the footprint's level.
 struct Slice {

@@ -460,7 +460,8 @@ proptest! {
         let trilinear = got(Filter::Trilinear);
         prop_assert!(close(trilinear, want, 1e-5), "trilinear {:?} vs {:?}", trilinear, want);
         let boxed = got(Filter::Box);
-        let want = naive_box(&source, &fp);
+        let Prepared::Box(at_box_level) = Filter::Box.prepare(&fp, &pyramid) else { unreachable!() };
+        let want = naive_box(&source, &at_box_level);
         prop_assert!(close(boxed, want, 1e-4), "box {:?} vs {:?} ({:?})", boxed, want, fp);
         let Prepared::Gaussian(e) = Filter::Gaussian.prepare(&fp, &pyramid) else { unreachable!() };
         let gaussian = got(Filter::Gaussian);
@@ -473,8 +474,8 @@ proptest! {
 /// same slide of a lookup across a tile border and inside a tile, at
 /// positions that look alike at the level read, sees the same texels, so a
 /// seam shows as a larger step across the border. Lookups are a texel of
-/// level 5 across (all but the reference read level 5; the reference reads
-/// level 8), and six texels long for the anisotropic filters. Also across
+/// level 5 across (point, bilinear, trilinear and gaussian read level 5; box
+/// and reference read level 8), and longer for the anisotropic filters. Also across
 /// the periodic u seam (x = 0, a border at every level).
 #[test]
 fn lookups_slide_across_tile_borders_without_a_step() {
@@ -493,8 +494,11 @@ fn lookups_slide_across_tile_borders_without_a_step() {
         (Filter::Point, 1.0, 48.0),
         (Filter::Bilinear, 1.0, 48.0),
         (Filter::Trilinear, 1.0, 48.0),
-        (Filter::Box, 1.0, 48.0),
-        (Filter::Box, 6.0, 48.0),
+        // The box reads level 8 as well.
+        (Filter::Box, 1.0, 50.0),
+        // Five texels long: 2.5 periods of the ripple at level 8 (a whole
+        // number of periods would average to a constant).
+        (Filter::Box, 5.0, 50.0),
         (Filter::Gaussian, 1.0, 48.0),
         (Filter::Gaussian, 6.0, 48.0),
         // Level 8: x = 50 at level 5 is texel 400 there, inside a tile.
@@ -636,4 +640,34 @@ fn random_batches(batches: impl Iterator<Item = usize>) -> (usize, usize) {
         }
     }
     (checked, nonfinite)
+}
+
+/// A lookup's value does not depend on the batch it is in.
+#[test]
+fn a_lookup_gives_the_same_value_alone_and_in_a_batch() {
+    let mut rng = Rng(0x1234_5678_9ABC_DEF1);
+    let source = Synthetic::new(layout([WrapMode::Periodic, WrapMode::Clamp]), hashed_texel);
+    let quads: Vec<Quad> = (0..300)
+        .map(|_| {
+            let c = [rng.unit(), rng.unit()];
+            let size = 10f64.powf(-1.0 - 4.0 * rng.unit());
+            let stretch = 10f64.powf(2.0 * rng.unit());
+            let angle = rng.unit() * std::f64::consts::TAU;
+            let (s, co) = angle.sin_cos();
+            parallelogram(
+                c,
+                [size * stretch * co, size * stretch * s],
+                [-size * s, size * co],
+            )
+        })
+        .chain([[[0.2, 0.2], [0.4, 0.4], [0.6, 0.6], [0.8, 0.8]]])
+        .collect();
+    for filter in Filter::ALL {
+        let settings = Settings::new(filter);
+        let (together, _) = through_batch(&source, &settings, &quads);
+        for (q, v) in quads.iter().zip(&together) {
+            let (alone, _) = through_batch(&source, &settings, &[*q]);
+            assert_eq!(alone[0], *v, "{filter:?} {q:?}");
+        }
+    }
 }

@@ -8,12 +8,14 @@
 //! premultiplied linear RGBA, which [`colour::finish`] bounds and converts.
 //!
 //! Isotropic filters (point, bilinear, trilinear) read the level at which the
-//! quad's longer axis spans a texel ([`Footprint::lod`]); the area filters
-//! (box, gaussian) read the level at which its shorter axis, widened to
-//! `major / max_anisotropy`, spans one to two texels ([`Footprint::level`]),
-//! and cover the major axis with more texels. `reference` reads a level at
-//! which the shorter axis spans 8 to 16 texels. None reads past the
-//! texture's deepest level.
+//! quad's longer axis spans a texel ([`Footprint::lod`]); `gaussian` reads
+//! the level at which its shorter axis, widened to `major / max_anisotropy`,
+//! spans one to two texels ([`Footprint::level`]), and covers the major axis
+//! with more texels; `box` reads three levels finer (8 to 16 texels across
+//! the shorter axis: an area mean from texel means is only exact where the
+//! texels are small against the quad); `reference` reads a level at which the
+//! exact shorter axis spans 8 to 16 texels. None reads past the texture's
+//! deepest level.
 
 mod area;
 mod bilinear;
@@ -41,7 +43,8 @@ pub enum Filter {
     /// Bilinear at the two levels around the footprint's, blended.
     Trilinear,
     /// The mean over the quad's area (texels as constant squares), computed
-    /// exactly over slices along the major axis.
+    /// exactly over slices along the major axis, at a level where the
+    /// widened minor axis spans 8 to 16 texels.
     Box,
     /// An elliptical weighted average (EWA): Gaussian weights over the ellipse
     /// the quad's axes span, plus a quarter-texel reconstruction term.
@@ -124,7 +127,7 @@ impl Filter {
                 let fine = bilinear::prepare(fp.center, fine, layout, planner);
                 Prepared::Trilinear(coarse, fine, weight)
             }
-            Filter::Box => Prepared::Box(*fp),
+            Filter::Box => Prepared::Box(area::own_level(fp, layout)),
             Filter::Gaussian => Prepared::Gaussian(gaussian::ellipse(fp, layout)),
             Filter::Reference => Prepared::Reference(Box::new(reference::Grid::new(fp, layout))),
         }
