@@ -69,15 +69,14 @@ impl Planner {
     pub fn plan(&mut self, layout: &Pyramid, level: u32, rect: TexelRect) -> Plan {
         let side = layout.tile_side() as i64;
         let slot = &mut self.last[(level & 1) as usize];
-        if let Some((l, ox, oy, plan)) = *slot {
-            if l == level
-                && rect.x0 >= ox
-                && rect.y0 >= oy
-                && rect.x1 <= ox + side
-                && rect.y1 <= oy + side
-            {
-                return plan;
-            }
+        if let Some((l, ox, oy, plan)) = *slot
+            && l == level
+            && rect.x0 >= ox
+            && rect.y0 >= oy
+            && rect.x1 <= ox + side
+            && rect.y1 <= oy + side
+        {
+            return plan;
         }
         let made = plan(layout, level, rect);
         if let Plan::One { x, y, shift } = made {

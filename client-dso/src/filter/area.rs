@@ -36,7 +36,7 @@ const MAX_COVERED: u32 = 4096;
 pub(super) fn own_level(fp: &Footprint, layout: &Pyramid) -> Footprint {
     // Slices cover about 4 texels each at the footprint's level.
     let mut extra = 0;
-    while extra < EXTRA_LEVELS && fp.probes.max(1) * 4 << (2 * (extra + 1)) <= MAX_COVERED {
+    while extra < EXTRA_LEVELS && (fp.probes.max(1) * 4) << (2 * (extra + 1)) <= MAX_COVERED {
         extra += 1;
     }
     Footprint {
