@@ -24,6 +24,9 @@ pub struct Config {
     pub tile_size: u32,
     /// Texels each tile carries from its neighbours on every side.
     pub gutter: u32,
+    /// Tiles are rasterised `2^supersample` times finer on each axis and
+    /// averaged in linear light (0: drawn at their own level).
+    pub supersample: u32,
     /// Largest texture file accepted, in bytes (also the limit after gzip
     /// decompression of an .svgz).
     pub max_file_bytes: u64,
@@ -39,6 +42,7 @@ impl Config {
             raster_threads: std::thread::available_parallelism().map_or(2, |n| n.get()),
             tile_size: tiling::DEFAULT_TILE_SIZE,
             gutter: tiling::DEFAULT_GUTTER,
+            supersample: 0,
             max_file_bytes: 256 << 20,
         }
     }
@@ -69,6 +73,10 @@ pub struct Args {
     /// Gutter in texels on each side of a tile.
     #[arg(long, default_value_t = tiling::DEFAULT_GUTTER, value_parser = clap::value_parser!(u32).range(0..=64))]
     pub gutter: u32,
+    /// Anti-alias tiles in linear light: rasterise 2^N times finer on each
+    /// axis and average (about 4^N times the raster time; 0: off).
+    #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=crate::raster::MAX_SUPERSAMPLE_LOG2 as i64))]
+    pub supersample: u32,
     /// Largest texture file accepted, in MiB (after decompression for .svgz).
     #[arg(long, default_value_t = 256)]
     pub max_file_mib: u64,
@@ -88,6 +96,7 @@ impl Args {
         }
         config.tile_size = self.tile_size;
         config.gutter = self.gutter;
+        config.supersample = self.supersample;
         config.max_file_bytes = self.max_file_mib.saturating_mul(1 << 20);
         config
     }

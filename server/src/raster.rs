@@ -49,7 +49,8 @@ pub enum RasterError {
     Allocation(u32, u32),
 }
 
-/// Rasterises tile `(x, y)` of `level`: `side² · 4` bytes, rows top to bottom.
+/// Rasterises tile `(x, y)` of `level`: `side² · 4` bytes, rows top to bottom
+/// (supersampled as the texture's store was configured).
 pub fn rasterise_tile(
     texture: &Texture,
     level: u32,
@@ -103,7 +104,11 @@ fn rasterise(
     x: u64,
     y: u64,
 ) -> Result<(Vec<u8>, usize), RasterError> {
-    rasterise_at(renderer, texture, level, x, y, 0)
+    let factor_log2 = match renderer {
+        Renderer::Scene => texture.supersample,
+        Renderer::Resvg => 0,
+    };
+    rasterise_at(renderer, texture, level, x, y, factor_log2)
 }
 
 /// Largest supersampling: 16 × 16 sub-texels.

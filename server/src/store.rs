@@ -59,6 +59,7 @@ pub struct TileSettings {
     pub tile_size: u32,
     pub gutter: u32,
     pub max_level: u32,
+    pub supersample: u32,
 }
 
 /// One version of one file on disk, parsed.
@@ -91,6 +92,8 @@ pub struct Texture {
     pub scene: Arc<Scene>,
     /// Size of the file as stored.
     pub file_bytes: u64,
+    /// Tiles are rasterised this many levels finer and averaged down.
+    pub supersample: u32,
     /// The file version this texture was made from; textures of a replaced
     /// version are dropped from the store.
     file: Arc<ParsedFile>,
@@ -123,6 +126,7 @@ impl TextureStore {
                 tile_size: config.tile_size,
                 gutter: config.gutter,
                 max_level: config.max_level,
+                supersample: config.supersample.min(crate::raster::MAX_SUPERSAMPLE_LOG2),
             },
             max_file_bytes: config.max_file_bytes,
             files: Mutex::default(),
@@ -218,6 +222,7 @@ impl TextureStore {
             tree: file.tree.clone(),
             scene: file.scene.clone(),
             file_bytes: file.file_bytes,
+            supersample: self.settings.supersample,
             file: file.clone(),
         });
         tracing::info!(
@@ -277,6 +282,11 @@ fn texture_id(content: &blake3::Hash, settings: &TileSettings, wrap: [WrapMode; 
     hasher.update(wrap[0].name().as_bytes());
     hasher.update(b"/");
     hasher.update(wrap[1].name().as_bytes());
+    if settings.supersample > 0 {
+        // Other pixels; ids of plain tiles stay as they were.
+        hasher.update(b"/supersample");
+        hasher.update(&settings.supersample.to_le_bytes());
+    }
     let digest = hasher.finalize();
     let mut id = [0u8; 8];
     id.copy_from_slice(&digest.as_bytes()[..8]);
@@ -472,6 +482,7 @@ mod tests {
             tile_size: 256,
             gutter: 4,
             max_level: 24,
+            supersample: 0,
         };
         let a = texture_id(&content, &s, [WrapMode::Periodic, WrapMode::Clamp]);
         assert_eq!(
@@ -495,6 +506,17 @@ mod tests {
             texture_id(
                 &blake3::hash(b"<svg />"),
                 &s,
+                [WrapMode::Periodic, WrapMode::Clamp]
+            )
+        );
+        assert_ne!(
+            a,
+            texture_id(
+                &content,
+                &TileSettings {
+                    supersample: 2,
+                    ..s
+                },
                 [WrapMode::Periodic, WrapMode::Clamp]
             )
         );
