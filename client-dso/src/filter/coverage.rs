@@ -102,12 +102,12 @@ impl<'a> Grid<'a> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use proptest::prelude::*;
 
     /// Area of a convex polygon clipped to one cell (Sutherland–Hodgman).
-    fn clipped_area(poly: &[[f64; 2]], i: f64, j: f64) -> f64 {
+    pub(crate) fn clipped_area(poly: &[[f64; 2]], i: f64, j: f64) -> f64 {
         let mut p: Vec<[f64; 2]> = poly.to_vec();
         let planes: [(usize, f64, bool); 4] = [
             (0, i, true),

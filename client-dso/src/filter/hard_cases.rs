@@ -7,12 +7,14 @@ use std::cell::{Cell, RefCell};
 use std::collections::HashSet;
 use std::sync::Arc;
 
+use super::coverage::tests::clipped_area;
+use super::tests::{level0, parallelogram, world};
 use super::*;
 use crate::batch;
 use crate::cache::{Tile, TileCache};
 use crate::client::Texture;
 use crate::colour::decode;
-use crate::footprint::{self, Quad, cross, quad_from_derivatives};
+use crate::footprint::{self, Quad, quad_from_derivatives};
 use crate::source::tests::{Synthetic, hashed_texel};
 use proptest::prelude::*;
 use vtex_proto::tiling::{Layout, TileKey, WrapMode};
@@ -26,26 +28,6 @@ const FAST: [Filter; 5] = [
     Filter::Box,
     Filter::Gaussian,
 ];
-
-/// A 2:1 texture, 32-texel tiles, 12 levels (131072 texels wide at the deepest).
-fn layout(wrap: [WrapMode; 2]) -> Layout {
-    Layout::new(4096.0, 2048.0, 32, 4, 12, wrap).unwrap()
-}
-
-fn level0(layout: &Layout) -> (f64, f64) {
-    let s = layout.level_size(0);
-    (s.width as f64, s.height as f64)
-}
-
-fn parallelogram(c: [f64; 2], a: [f64; 2], b: [f64; 2]) -> Quad {
-    let p = |s: f64, t: f64| {
-        [
-            c[0] + 0.5 * (s * a[0] + t * b[0]),
-            c[1] + 0.5 * (s * a[1] + t * b[1]),
-        ]
-    };
-    [p(-1.0, -1.0), p(1.0, -1.0), p(1.0, 1.0), p(-1.0, 1.0)]
-}
 
 fn square(c: [f64; 2], side: f64) -> Quad {
     parallelogram(c, [side, 0.0], [0.0, side])
@@ -195,7 +177,7 @@ fn named_hard_cases_are_finite_premultiplied_and_bounded() {
     for (name, quad) in named_cases() {
         for wu in WRAPS {
             for wv in WRAPS {
-                let layout = layout([wu, wv]);
+                let layout = world([wu, wv]);
                 for filter in Filter::ALL {
                     for (cap, width) in [
                         (32.0, 1.0),
@@ -222,7 +204,7 @@ fn named_hard_cases_are_finite_premultiplied_and_bounded() {
 /// leaves the rest of the batch alone.
 #[test]
 fn non_finite_inputs_give_transparent_black() {
-    let source = Synthetic::new(layout([WrapMode::Periodic, WrapMode::Clamp]), |_, _, _| {
+    let source = Synthetic::new(world([WrapMode::Periodic, WrapMode::Clamp]), |_, _, _| {
         [200, 100, 50, 255]
     });
     let good = square([0.3, 0.3], 0.01);
@@ -270,7 +252,7 @@ fn exact_edge_coordinates_read_the_right_texel() {
     let below_one = 1.0 - f64::EPSILON / 2.0;
     for wu in WRAPS {
         for wv in WRAPS {
-            let layout = layout([wu, wv]);
+            let layout = world([wu, wv]);
             let source = Synthetic::new(layout, hashed_texel);
             let max = layout.max_level();
             let size = layout.level_size(max);
@@ -318,46 +300,6 @@ fn naive_bilinear<F: Fn(u32, u64, u64) -> [u8; 4]>(
         let bottom = t(0, 1)[k] * (1.0 - fx) + t(1, 1)[k] * fx;
         top * (1.0 - fy) + bottom * fy
     })
-}
-
-/// Area of a convex polygon clipped to the unit cell at `(i, j)`.
-fn clipped_area(poly: &[[f64; 2]], i: f64, j: f64) -> f64 {
-    let mut p: Vec<[f64; 2]> = poly.to_vec();
-    for (axis, at, keep_above) in [
-        (0, i, true),
-        (0, i + 1.0, false),
-        (1, j, true),
-        (1, j + 1.0, false),
-    ] {
-        let inside = |q: &[f64; 2]| {
-            if keep_above {
-                q[axis] >= at
-            } else {
-                q[axis] <= at
-            }
-        };
-        let mut out = Vec::new();
-        for k in 0..p.len() {
-            let (a, b) = (p[k], p[(k + 1) % p.len()]);
-            if inside(&a) {
-                out.push(a);
-            }
-            if inside(&a) != inside(&b) {
-                let t = (at - a[axis]) / (b[axis] - a[axis]);
-                out.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
-            }
-        }
-        p = out;
-        if p.is_empty() {
-            return 0.0;
-        }
-    }
-    let n = p.len();
-    (0..n)
-        .map(|k| cross(p[k], p[(k + 1) % n]))
-        .sum::<f64>()
-        .abs()
-        * 0.5
 }
 
 /// Naive box: every texel the parallelogram touches, weighted by the area of
@@ -443,7 +385,7 @@ proptest! {
     /// random texels, in every wrap mode.
     #[test]
     fn filters_match_their_naive_references(quad in moderate_quads(), wu in 0usize..3, wv in 0usize..3) {
-        let layout = layout([WRAPS[wu], WRAPS[wv]]);
+        let layout = world([WRAPS[wu], WRAPS[wv]]);
         let pyramid = Pyramid::new(layout);
         let source = Synthetic::new(layout, hashed_texel);
         let fp = footprint::footprint(&quad, level0(&layout), layout.max_level(), 32.0).unwrap();
@@ -479,7 +421,7 @@ proptest! {
 /// the periodic u seam (x = 0, a border at every level).
 #[test]
 fn lookups_slide_across_tile_borders_without_a_step() {
-    let layout = layout([WrapMode::Periodic, WrapMode::Clamp]);
+    let layout = world([WrapMode::Periodic, WrapMode::Clamp]);
     let pyramid = Pyramid::new(layout);
     let ripple = |_: u32, i: u64, j: u64| {
         let t = (i % 16) as f64 / 16.0 * std::f64::consts::TAU;
@@ -598,7 +540,7 @@ fn random_batches(batches: impl Iterator<Item = usize>) -> (usize, usize) {
         let mut rng =
             Rng(0x9E37_79B9_7F4A_7C15 ^ (batch_index as u64).wrapping_mul(0xA24B_AED4_963E_E407));
         let wrap = [WRAPS[batch_index % 3], WRAPS[(batch_index / 3) % 3]];
-        let source = Synthetic::new(layout(wrap), hashed_texel);
+        let source = Synthetic::new(world(wrap), hashed_texel);
         let quads: Vec<Quad> = (0..250)
             .map(|_| {
                 let c = [rng.unit() * 1.4 - 0.2, rng.unit() * 1.4 - 0.2];
@@ -646,7 +588,7 @@ fn random_batches(batches: impl Iterator<Item = usize>) -> (usize, usize) {
 #[test]
 fn a_lookup_gives_the_same_value_alone_and_in_a_batch() {
     let mut rng = Rng(0x1234_5678_9ABC_DEF1);
-    let source = Synthetic::new(layout([WrapMode::Periodic, WrapMode::Clamp]), hashed_texel);
+    let source = Synthetic::new(world([WrapMode::Periodic, WrapMode::Clamp]), hashed_texel);
     let quads: Vec<Quad> = (0..300)
         .map(|_| {
             let c = [rng.unit(), rng.unit()];

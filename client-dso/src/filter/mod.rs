@@ -270,7 +270,7 @@ fn texels(layout: &Pyramid, level: u32, uv: [f64; 2]) -> [f64; 2] {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::footprint::{self, Quad};
     use crate::pyramid::Pyramid;
@@ -278,17 +278,18 @@ mod tests {
     use proptest::prelude::*;
     use vtex_proto::tiling::{Layout, WrapMode};
 
-    fn world(wrap: [WrapMode; 2]) -> Layout {
+    /// A 2:1 texture, 32-texel tiles, 12 levels.
+    pub(crate) fn world(wrap: [WrapMode; 2]) -> Layout {
         Layout::new(4096.0, 2048.0, 32, 4, 12, wrap).unwrap()
     }
 
-    fn level0(layout: &Layout) -> (f64, f64) {
+    pub(crate) fn level0(layout: &Layout) -> (f64, f64) {
         let s = layout.level_size(0);
         (s.width as f64, s.height as f64)
     }
 
     /// A parallelogram from its centre and two axes.
-    fn parallelogram(c: [f64; 2], a: [f64; 2], b: [f64; 2]) -> Quad {
+    pub(crate) fn parallelogram(c: [f64; 2], a: [f64; 2], b: [f64; 2]) -> Quad {
         let p = |s: f64, t: f64| {
             [
                 c[0] + 0.5 * (s * a[0] + t * b[0]),
