@@ -8,7 +8,7 @@ use std::collections::HashSet;
 use std::sync::Arc;
 
 use super::coverage::tests::clipped_area;
-use super::tests::{level0, parallelogram, world};
+use super::tests::{level0, parallelogram, quads_within, world};
 use super::*;
 use crate::batch;
 use crate::cache::{Tile, TileCache};
@@ -357,21 +357,7 @@ fn naive_gaussian<F: Fn(u32, u64, u64) -> [u8; 4]>(
 }
 
 fn moderate_quads() -> impl Strategy<Value = Quad> {
-    (
-        -0.2f64..1.2,
-        -0.2f64..1.2,
-        -4.5f64..-1.0,
-        0.0f64..std::f64::consts::TAU,
-        0.0f64..4.0,
-        -0.9f64..0.9,
-    )
-        .prop_map(|(u, v, log_size, angle, log_aniso, shear)| {
-            let size = 10f64.powf(log_size);
-            let major = size * log_aniso.exp2();
-            let a = [major * angle.cos(), major * angle.sin()];
-            let (s, c) = (angle + std::f64::consts::FRAC_PI_2 + shear).sin_cos();
-            parallelogram([u, v], a, [size * c, size * s])
-        })
+    quads_within(-4.5..-1.0, 0.0..4.0)
 }
 
 fn close(a: [f32; 4], b: [f32; 4], tolerance: f32) -> bool {

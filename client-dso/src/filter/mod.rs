@@ -341,12 +341,21 @@ pub(crate) mod tests {
     }
 
     fn quads() -> impl Strategy<Value = Quad> {
+        quads_within(-9.0..-0.5, 0.0..6.0)
+    }
+
+    /// Parallelograms centred in [-0.2, 1.2]², `10^log_size` across the
+    /// minor axis and `2^log_aniso` times that along the major, sheared.
+    pub(crate) fn quads_within(
+        log_size: std::ops::Range<f64>,
+        log_aniso: std::ops::Range<f64>,
+    ) -> impl Strategy<Value = Quad> {
         (
             -0.2f64..1.2,
             -0.2f64..1.2,
-            -9.0f64..-0.5,
+            log_size,
             0.0f64..std::f64::consts::TAU,
-            0.0f64..6.0,
+            log_aniso,
             -0.9f64..0.9,
         )
             .prop_map(|(u, v, log_size, angle, log_aniso, shear)| {
