@@ -22,12 +22,11 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use vtex_benches::plot::{self, Point, Series};
-use vtex_client::bitmap::{self, Image};
 use vtex_client::cache::{Tile, TileCache};
 use vtex_client::colour::{self, Output};
-use vtex_client::tiling::{Layout, TileKey};
+use vtex_client::tiling::TileKey;
 use vtex_client::{Error, Filter, Quad, Settings, Texture, batch};
-use vtexd::raster::{Renderer, rasterise_tile, rasterise_tile_supersampled, render_region};
+use vtexd::raster::{rasterise_tile, rasterise_tile_supersampled};
 use vtexd::store::TextureStore;
 
 /// Lookups per side of the screen: 128 × 128 = 64 grids of 16 × 16.
@@ -318,36 +317,9 @@ struct Row {
 /// The bitmap baseline of a texture: its level `BITMAP_LEVEL` rendered as one
 /// image, mip-mapped and cut into the texture's tiles.
 fn bitmap_of(svg: &vtexd::store::Texture, id: u64) -> (Texture, TileCache) {
-    let layout = svg.layout;
-    let finest = Layout::new(
-        layout.width(),
-        layout.height(),
-        layout.tile_size(),
-        layout.gutter(),
-        BITMAP_LEVEL,
-        layout.wrap(),
-    )
-    .unwrap();
-    let size = finest.level_size(BITMAP_LEVEL);
-    let pixmap = render_region(
-        Renderer::Scene,
-        svg,
-        BITMAP_LEVEL,
-        (0, 0),
-        (size.width as u32, size.height as u32),
-    )
-    .expect("bitmap rasterisation");
-    let image = Image {
-        width: size.width,
-        height: size.height,
-        rgba: pixmap.take(),
-    };
-    let tiles = bitmap::pyramid_tiles(&finest, id, image).unwrap();
-    let cache = TileCache::new(u64::MAX / 2);
-    for t in tiles {
-        cache.insert(t);
-    }
-    (Texture::new(id, "bitmap", finest), cache)
+    let size = svg.layout.level_size(BITMAP_LEVEL);
+    let b = vtex_benches::bitmap::bitmap(svg, id, size.width, size.height).unwrap();
+    (b.texture, b.cache)
 }
 
 fn open(scene: &Scene) -> Arc<vtexd::store::Texture> {

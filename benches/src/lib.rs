@@ -1,6 +1,8 @@
 //! Support code of the benchmarks: the bundled textures and places on the map.
 #![forbid(unsafe_code)]
 
+pub mod bitmap;
+pub mod globe;
 pub mod plot;
 
 use std::sync::Arc;
@@ -15,7 +17,12 @@ pub const OPEN_OCEAN: (f64, f64) = (-130.0, -40.0);
 
 /// Opens a bundled texture with the daemon's default settings.
 pub fn open_texture(name: &str) -> Arc<Texture> {
-    let config = vtexd::Config::new(vtexd::config::BUNDLED_TEXTURES);
+    open_texture_in(std::path::Path::new(vtexd::config::BUNDLED_TEXTURES), name)
+}
+
+/// Opens a texture of a texture root with the daemon's default settings.
+pub fn open_texture_in(root: &std::path::Path, name: &str) -> Arc<Texture> {
+    let config = vtexd::Config::new(root);
     let store = TextureStore::new(&config).expect("bundled textures");
     let runtime = tokio::runtime::Builder::new_current_thread()
         .build()

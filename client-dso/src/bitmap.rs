@@ -30,6 +30,11 @@ pub enum BitmapError {
         got: (u64, u64),
         want: LevelSize,
     },
+    #[error("cannot shrink a {size:?} image by {factors:?}")]
+    Shrink {
+        size: (u64, u64),
+        factors: (u64, u64),
+    },
 }
 
 /// Every tile of every level of `layout` (whose deepest level is `finest`),
@@ -94,38 +99,64 @@ fn cut(layout: &Layout, texture: u64, level: u32, image: &Image, out: &mut Vec<A
 }
 
 /// The next coarser level: each texel the mean of the (up to) 2 × 2 texels
-/// it covers, averaged in linear light.
+/// it covers.
 fn halve(image: &Image, size: LevelSize) -> Image {
-    let (w, h) = (size.width, size.height);
+    mean_blocks(image, (size.width, size.height), (2, 2))
+}
+
+/// An image `fx` × `fy` times smaller (each a power of two the image's
+/// size is a multiple of): each texel the mean of the block it covers, in
+/// linear light. Builds a bitmap whose texels are not square on the canvas
+/// (8192 × 8192 of a 2:1 map) from a finer rasterisation.
+pub fn shrink(image: &Image, fx: u64, fy: u64) -> Result<Image, BitmapError> {
+    if fx == 0 || fy == 0 || !image.width.is_multiple_of(fx) || !image.height.is_multiple_of(fy) {
+        return Err(BitmapError::Shrink {
+            size: (image.width, image.height),
+            factors: (fx, fy),
+        });
+    }
+    Ok(mean_blocks(
+        image,
+        (image.width / fx, image.height / fy),
+        (fx, fy),
+    ))
+}
+
+/// `(w, h)` texels, each the mean of the `fx` × `fy` block of `image` at
+/// `(fx·i, fy·j)` (clamped to the image's edge), averaged in linear light.
+fn mean_blocks(image: &Image, (w, h): (u64, u64), (fx, fy): (u64, u64)) -> Image {
+    let n = (fx * fy) as f64;
     let mut rgba = Vec::with_capacity((w * h * 4) as usize);
     for j in 0..h {
         for i in 0..w {
             let mut sum = [0.0f64; 4];
-            for (di, dj) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
-                let (si, sj) = (
-                    (2 * i + di).min(image.width - 1),
-                    (2 * j + dj).min(image.height - 1),
-                );
-                let at = ((sj * image.width + si) * 4) as usize;
-                let p = &image.rgba[at..at + 4];
-                let a = p[3] as f64 / 255.0;
-                for k in 0..3 {
-                    // Premultiplied linear: decode the unpremultiplied colour.
-                    let c = if p[3] == 0 {
-                        0.0
-                    } else {
-                        unpremultiplied_linear(p[k], p[3]) * a
-                    };
-                    sum[k] += c;
+            for dj in 0..fy {
+                for di in 0..fx {
+                    let (si, sj) = (
+                        (fx * i + di).min(image.width - 1),
+                        (fy * j + dj).min(image.height - 1),
+                    );
+                    let at = ((sj * image.width + si) * 4) as usize;
+                    let p = &image.rgba[at..at + 4];
+                    let a = p[3] as f64 / 255.0;
+                    for k in 0..3 {
+                        // Premultiplied linear: decode the unpremultiplied colour.
+                        let c = if p[3] == 0 {
+                            0.0
+                        } else {
+                            unpremultiplied_linear(p[k], p[3]) * a
+                        };
+                        sum[k] += c;
+                    }
+                    sum[3] += a;
                 }
-                sum[3] += a;
             }
-            let a = sum[3] / 4.0;
+            let a = sum[3] / n;
             let encode = |c: f64| {
                 if a <= 0.0 {
                     0
                 } else {
-                    ((linear_to_srgb((c / 4.0 / a).min(1.0)) * a * 255.0).round() as u8)
+                    ((linear_to_srgb((c / n / a).min(1.0)) * a * 255.0).round() as u8)
                         .min((a * 255.0).round() as u8)
                 }
             };
@@ -175,6 +206,37 @@ mod tests {
         assert!(matches!(
             pyramid_tiles(&layout(), 1, image),
             Err(BitmapError::Size { level: 2, .. })
+        ));
+    }
+
+    #[test]
+    fn shrinking_averages_blocks_in_linear_light() {
+        // 4 × 2 columns alternating black and white, shrunk 2 × 1: half light.
+        let mut rgba = Vec::new();
+        for _ in 0..2 {
+            for i in 0..4 {
+                let v = if i % 2 == 0 { 0 } else { 255 };
+                rgba.extend_from_slice(&[v, v, v, 255]);
+            }
+        }
+        let image = Image {
+            width: 4,
+            height: 2,
+            rgba,
+        };
+        let half = shrink(&image, 2, 1).unwrap();
+        assert_eq!((half.width, half.height), (2, 2));
+        assert!(half.rgba.chunks(4).all(|p| p == [188, 188, 188, 255]));
+        // Shrinking by 1 × 1 changes nothing; 1 × 2 averages equal rows.
+        assert_eq!(shrink(&image, 1, 1).unwrap().rgba, image.rgba);
+        assert_eq!(shrink(&image, 1, 2).unwrap().rgba, image.rgba[..16]);
+        assert!(matches!(
+            shrink(&image, 3, 1),
+            Err(BitmapError::Shrink { .. })
+        ));
+        assert!(matches!(
+            shrink(&image, 0, 1),
+            Err(BitmapError::Shrink { .. })
         ));
     }
 
