@@ -10,6 +10,9 @@
 //!   evicts the first tile whose bit is clear.
 //! - Rasterisation runs on tokio's blocking threads, at most `raster_threads`
 //!   at once.
+//! - Prefetch (optional): a request for a tile starts the four finer tiles
+//!   under it, one at a time and only while a rasteriser permit is free, so
+//!   it never delays a requested tile that is not already waiting.
 
 use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -19,7 +22,7 @@ use std::time::Instant;
 use bytes::Bytes;
 use dashmap::DashMap;
 use dashmap::mapref::entry::Entry;
-use tokio::sync::{Semaphore, watch};
+use tokio::sync::{OwnedSemaphorePermit, Semaphore, watch};
 use vtex_proto::tiling::TileKey;
 
 use crate::raster::{RasterError, rasterise_tile_counting_fallbacks};
@@ -65,12 +68,24 @@ pub struct Fetched {
     pub cached: bool,
 }
 
+/// Tiles worth rasterising before anyone asks, newest last.
+#[derive(Debug)]
+struct Prefetch {
+    /// One prefetch at a time: the rest of the machine is the renderers'.
+    permit: Arc<Semaphore>,
+    queue: Mutex<VecDeque<(Arc<Texture>, TileKey)>>,
+}
+
+/// Prefetch candidates kept; older ones are dropped (the camera moved on).
+const PREFETCH_QUEUE: usize = 256;
+
 #[derive(Debug)]
 pub struct TileCache {
     budget_bytes: u64,
     slots: DashMap<TileKey, Slot>,
     clock: Mutex<Clock>,
     raster_permits: Arc<Semaphore>,
+    prefetch: Option<Prefetch>,
     stats: Arc<Stats>,
 }
 
@@ -81,8 +96,18 @@ impl TileCache {
             slots: DashMap::new(),
             clock: Mutex::default(),
             raster_permits: Arc::new(Semaphore::new(raster_threads.max(1))),
+            prefetch: None,
             stats,
         }
+    }
+
+    /// With `on`, requests start the finer tiles under them (see the module doc).
+    pub fn prefetching_finer(mut self, on: bool) -> TileCache {
+        self.prefetch = on.then(|| Prefetch {
+            permit: Arc::new(Semaphore::new(1)),
+            queue: Mutex::default(),
+        });
+        self
     }
 
     pub fn budget_bytes(&self) -> u64 {
@@ -96,8 +121,21 @@ impl TileCache {
     }
 
     /// The tile for `key` of `texture`: from the cache, from a rasterisation
-    /// already running, or from a new one.
+    /// already running, or from a new one. Once it is there, the finer tiles
+    /// under it are queued for prefetch (when prefetching).
     pub async fn get(
+        self: &Arc<Self>,
+        texture: &Arc<Texture>,
+        key: TileKey,
+    ) -> Result<Fetched, TileError> {
+        let fetched = self.get_or_rasterise(texture, key).await;
+        if fetched.is_ok() {
+            self.prefetch_finer(texture, key);
+        }
+        fetched
+    }
+
+    async fn get_or_rasterise(
         self: &Arc<Self>,
         texture: &Arc<Texture>,
         key: TileKey,
@@ -121,7 +159,7 @@ impl TileCache {
                     self.stats.cache_misses.inc();
                     let (tx, rx) = watch::channel(None);
                     slot.insert(Slot::Pending(rx.clone()));
-                    tokio::spawn(self.clone().fill(texture.clone(), key, tx));
+                    tokio::spawn(self.clone().fill(texture.clone(), key, tx, None));
                     rx
                 }
             },
@@ -149,34 +187,120 @@ impl TileCache {
         }
     }
 
-    /// Rasterises one tile, publishes it to the cache and to every waiter.
-    async fn fill(self: Arc<Self>, texture: Arc<Texture>, key: TileKey, tx: watch::Sender<Shared>) {
-        self.stats.in_flight.inc();
-        let outcome = match self.raster_permits.clone().acquire_owned().await {
-            Ok(permit) => {
-                let started = Instant::now();
-                let job = tokio::task::spawn_blocking(move || {
-                    let _permit = permit;
-                    rasterise_tile_counting_fallbacks(&texture, key.level, key.x, key.y)
-                });
-                let outcome = match job.await {
-                    Ok(Ok((rgba, fallbacks))) => {
-                        if fallbacks > 0 {
-                            self.stats.fallback_draws.add(fallbacks as u64);
-                            tracing::debug!(?key, fallbacks, "parts drawn by resvg");
-                        }
-                        Ok(Bytes::from(rgba))
-                    }
-                    Ok(Err(e)) => Err(TileError::from(e)),
-                    Err(join) => Err(TileError::Crashed(join.to_string())),
-                };
-                self.stats
-                    .raster_micros
-                    .add(started.elapsed().as_micros() as u64);
-                outcome
-            }
-            Err(closed) => Err(TileError::Crashed(closed.to_string())),
+    /// Queues the (up to) four tiles one level finer under `key`, then
+    /// starts what the queue allows.
+    fn prefetch_finer(self: &Arc<Self>, texture: &Arc<Texture>, key: TileKey) {
+        let Some(prefetch) = &self.prefetch else {
+            return;
         };
+        let level = key.level + 1;
+        if level > texture.layout.max_level() {
+            return;
+        }
+        let (tiles_x, tiles_y) = texture.layout.level_tiles(level);
+        {
+            let mut queue = prefetch.queue.lock().unwrap_or_else(|p| p.into_inner());
+            for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                let finer = TileKey {
+                    level,
+                    x: 2 * key.x + dx,
+                    y: 2 * key.y + dy,
+                    ..key
+                };
+                if finer.x < tiles_x && finer.y < tiles_y && !self.slots.contains_key(&finer) {
+                    if queue.len() == PREFETCH_QUEUE {
+                        queue.pop_front();
+                    }
+                    queue.push_back((texture.clone(), finer));
+                }
+            }
+        }
+        self.pump_prefetch();
+    }
+
+    /// Starts the newest queued prefetch that is still needed, if the
+    /// prefetch permit and a rasteriser permit are both free right now.
+    fn pump_prefetch(self: &Arc<Self>) {
+        let Some(prefetch) = &self.prefetch else {
+            return;
+        };
+        let Ok(prefetching) = prefetch.permit.clone().try_acquire_owned() else {
+            return;
+        };
+        let Ok(permit) = self.raster_permits.clone().try_acquire_owned() else {
+            return;
+        };
+        loop {
+            let next = prefetch
+                .queue
+                .lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .pop_back();
+            let Some((texture, key)) = next else {
+                return;
+            };
+            if let Entry::Vacant(slot) = self.slots.entry(key) {
+                let (tx, rx) = watch::channel(None);
+                slot.insert(Slot::Pending(rx));
+                self.stats.tiles_prefetched.inc();
+                tokio::spawn(
+                    self.clone()
+                        .rasterise(texture, key, tx, permit, Some(prefetching)),
+                );
+                return;
+            }
+        }
+    }
+
+    /// Rasterises one tile once a permit is free, publishes it to the cache
+    /// and to every waiter.
+    async fn fill(
+        self: Arc<Self>,
+        texture: Arc<Texture>,
+        key: TileKey,
+        tx: watch::Sender<Shared>,
+        prefetching: Option<OwnedSemaphorePermit>,
+    ) {
+        match self.raster_permits.clone().acquire_owned().await {
+            Ok(permit) => self.rasterise(texture, key, tx, permit, prefetching).await,
+            Err(closed) => {
+                self.stats.raster_errors.inc();
+                self.slots.remove(&key);
+                tx.send_replace(Some(Err(TileError::Crashed(closed.to_string()))));
+            }
+        }
+    }
+
+    /// Rasterises one tile holding a permit, publishes it to the cache and to
+    /// every waiter.
+    async fn rasterise(
+        self: Arc<Self>,
+        texture: Arc<Texture>,
+        key: TileKey,
+        tx: watch::Sender<Shared>,
+        permit: OwnedSemaphorePermit,
+        prefetching: Option<OwnedSemaphorePermit>,
+    ) {
+        self.stats.in_flight.inc();
+        let started = Instant::now();
+        let job = tokio::task::spawn_blocking(move || {
+            let _permits = (permit, prefetching);
+            rasterise_tile_counting_fallbacks(&texture, key.level, key.x, key.y)
+        });
+        let outcome = match job.await {
+            Ok(Ok((rgba, fallbacks))) => {
+                if fallbacks > 0 {
+                    self.stats.fallback_draws.add(fallbacks as u64);
+                    tracing::debug!(?key, fallbacks, "parts drawn by resvg");
+                }
+                Ok(Bytes::from(rgba))
+            }
+            Ok(Err(e)) => Err(TileError::from(e)),
+            Err(join) => Err(TileError::Crashed(join.to_string())),
+        };
+        self.stats
+            .raster_micros
+            .add(started.elapsed().as_micros() as u64);
         self.stats.in_flight.dec();
         match &outcome {
             Ok(rgba) => {
@@ -190,6 +314,7 @@ impl TileCache {
             }
         }
         tx.send_replace(Some(outcome));
+        self.pump_prefetch();
     }
 
     /// Makes a finished tile resident, evicting others to stay in budget. A

@@ -30,6 +30,10 @@ pub struct Config {
     /// Largest texture file accepted, in bytes (also the limit after gzip
     /// decompression of an .svgz).
     pub max_file_bytes: u64,
+    /// Rasterise the four finer tiles under each requested tile ahead of
+    /// any request, while a rasteriser thread is idle (a zooming camera
+    /// then finds its next level ready).
+    pub prefetch_finer: bool,
 }
 
 impl Config {
@@ -44,6 +48,7 @@ impl Config {
             gutter: tiling::DEFAULT_GUTTER,
             supersample: 0,
             max_file_bytes: 256 << 20,
+            prefetch_finer: false,
         }
     }
 }
@@ -80,6 +85,10 @@ pub struct Args {
     /// Largest texture file accepted, in MiB (after decompression for .svgz).
     #[arg(long, default_value_t = 256)]
     pub max_file_mib: u64,
+    /// Rasterise the finer tiles under requested ones while a rasteriser
+    /// thread is idle, ahead of any request.
+    #[arg(long)]
+    pub prefetch_finer: bool,
 }
 
 impl Args {
@@ -98,6 +107,7 @@ impl Args {
         config.gutter = self.gutter;
         config.supersample = self.supersample;
         config.max_file_bytes = self.max_file_mib.saturating_mul(1 << 20);
+        config.prefetch_finer = self.prefetch_finer;
         config
     }
 }

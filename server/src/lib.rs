@@ -81,11 +81,10 @@ pub async fn run(
     }
     let store = Arc::new(store::TextureStore::new(&config)?);
     let stats = Arc::new(stats::Stats::default());
-    let cache = Arc::new(cache::TileCache::new(
-        config.cache_bytes,
-        config.raster_threads,
-        stats.clone(),
-    ));
+    let cache = Arc::new(
+        cache::TileCache::new(config.cache_bytes, config.raster_threads, stats.clone())
+            .prefetching_finer(config.prefetch_finer),
+    );
     let service = service::TextureService::new(store.clone(), cache, stats);
     tracing::info!(
         address = %listener.local_addr()?,

@@ -40,6 +40,7 @@ pub struct Stats {
     pub in_flight: Counter,
     pub raster_micros: Counter,
     pub fallback_draws: Counter,
+    pub tiles_prefetched: Counter,
 }
 
 impl Stats {
@@ -60,6 +61,7 @@ impl Stats {
             in_flight: self.in_flight.get(),
             raster_micros: self.raster_micros.get(),
             fallback_draws: self.fallback_draws.get(),
+            tiles_prefetched: self.tiles_prefetched.get(),
             ..StatsReply::default()
         }
     }

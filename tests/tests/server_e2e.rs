@@ -303,6 +303,44 @@ async fn concurrent_requests_rasterise_once() {
     assert_eq!(s.in_flight, 0);
 }
 
+/// With prefetch on, a request starts the finer tiles under it: asking for
+/// one of them next costs no miss, and it holds the same pixels as without
+/// prefetch. Off (the default), the same request is a miss.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn prefetch_rasterises_the_finer_tiles_before_they_are_asked_for() {
+    let mut results = Vec::new();
+    for prefetch in [true, false] {
+        let mut config = vtexd::Config::new(textures_dir());
+        config.prefetch_finer = prefetch;
+        config.raster_threads = 1;
+        let daemon = Daemon::start(config).await;
+        let mut client = daemon.client().await;
+        let info = open(&mut client, "world-110m.svgz").await.unwrap();
+        get_tiles(&mut client, &[key(&info, 3, 3, 1)])
+            .await
+            .unwrap();
+        let s = stats(&mut client).await;
+        assert_eq!(s.tiles_prefetched, u64::from(prefetch), "{s:?}");
+        // The newest candidate first: the last of the four finer tiles.
+        let finer = get_tiles(&mut client, &[key(&info, 4, 7, 3)])
+            .await
+            .unwrap()
+            .remove(0);
+        let s = stats(&mut client).await;
+        assert_eq!(s.cache_misses, if prefetch { 1 } else { 2 }, "{s:?}");
+        if prefetch {
+            // Its own finer tiles are queued in turn, the other three too.
+            assert!(s.tiles_prefetched >= 2, "{s:?}");
+        }
+        results.push(finer.rgba);
+        daemon.stop().await.unwrap();
+    }
+    assert_eq!(
+        results[0], results[1],
+        "prefetched pixels are the same pixels"
+    );
+}
+
 /// More tiles than the budget holds: all are delivered in one streamed reply
 /// larger than gRPC's 4 MiB message limit, and the cache stays in budget.
 #[tokio::test]

@@ -70,7 +70,11 @@ struct Track {
 #[derive(Subcommand, Debug)]
 enum Sub {
     /// Serve the textures until stdin closes (the experiment's daemon).
-    Daemon,
+    Daemon {
+        /// Rasterise the finer tiles under requested ones while idle.
+        #[arg(long)]
+        prefetch_finer: bool,
+    },
     /// Replay streams through one texture system; prints a JSON line per stream.
     Replay(ReplayArgs),
 }
@@ -101,7 +105,9 @@ struct ReplayArgs {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let outcome = match &cli.command {
-        Some(Sub::Daemon) => process::serve_until_stdin_closes(cli.track.textures.clone()),
+        Some(Sub::Daemon { prefetch_finer }) => {
+            process::serve_until_stdin_closes(cli.track.textures.clone(), *prefetch_finer)
+        }
         Some(Sub::Replay(args)) => replay_command(&cli.track, args),
         None => experiment(&cli),
     };
@@ -287,12 +293,18 @@ fn experiment(cli: &Cli) -> Result<(), String> {
     let mut daemon_peaks = Vec::new();
 
     // vtex: per stream a fresh daemon, replayed cold, then by a new
-    // process against the warm daemon (the render farm's second frame range).
+    // process against the warm daemon (the render farm's second frame
+    // range); then a fresh daemon that prefetches finer tiles, cold.
     for which in Stream::ALL {
-        let daemon = DaemonProcess::start(&cli.track.textures)?;
-        for condition in ["cold daemon", "warm daemon"] {
+        let daemon = DaemonProcess::start(&cli.track.textures, false)?;
+        let prefetching = DaemonProcess::start(&cli.track.textures, true)?;
+        for (condition, daemon) in [
+            ("cold daemon", &daemon),
+            ("warm daemon", &daemon),
+            ("cold daemon, prefetch", &prefetching),
+        ] {
             step(&format!("vtex, {} stream, {condition}", which.name()));
-            let dir = frames_dir.join(format!("vtex-{}", condition.replace(' ', "-")));
+            let dir = frames_dir.join(format!("vtex-{}", condition.replace([' ', ','], "-")));
             let mut child = replay_child(cli, "vtex", &["--endpoint", &daemon.endpoint]);
             child
                 .arg("--streams")
@@ -305,6 +317,7 @@ fn experiment(cli: &Cli) -> Result<(), String> {
         }
         daemon_peaks.push((which.name().to_owned(), daemon.peak_rss_bytes()));
         daemon.stop()?;
+        prefetching.stop()?;
     }
 
     // The bitmaps, both streams in one process each (the pyramid is built once).
@@ -363,7 +376,7 @@ fn sharing(cli: &Cli) -> Result<Sharing, String> {
     step(&format!(
         "sharing: {n} processes on one daemon, then {n} with private caches"
     ));
-    let daemon = DaemonProcess::start(&cli.track.textures)?;
+    let daemon = DaemonProcess::start(&cli.track.textures, false)?;
     bar.set_prefix("one shared daemon");
     let shared_start = Instant::now();
     let shared = run_all(

@@ -44,6 +44,8 @@ pub struct RunResult {
     pub wire_bytes: u64,
     /// As the daemon counted during this replay.
     pub tiles_rasterised: u64,
+    /// Of those, rasterised ahead of any request (a prefetching daemon).
+    pub tiles_prefetched: u64,
     pub daemon_hits: u64,
     pub daemon_misses: u64,
     pub daemon_raster_seconds: f64,

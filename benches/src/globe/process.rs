@@ -9,7 +9,7 @@ use std::process::{Child, ChildStdin, Command, Stdio};
 /// Serves `textures` on a loopback port chosen by the system; writes
 /// `listening ADDR` on stdout, then serves until stdin reaches its end.
 /// The whole job of `globe daemon`.
-pub fn serve_until_stdin_closes(textures: PathBuf) -> Result<(), String> {
+pub fn serve_until_stdin_closes(textures: PathBuf, prefetch_finer: bool) -> Result<(), String> {
     let runtime = tokio::runtime::Runtime::new().map_err(|e| e.to_string())?;
     runtime.block_on(async {
         let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
@@ -27,7 +27,9 @@ pub fn serve_until_stdin_closes(textures: PathBuf) -> Result<(), String> {
             })
             .await;
         };
-        vtexd::run(listener, vtexd::Config::new(textures), stdin_closed)
+        let mut config = vtexd::Config::new(textures);
+        config.prefetch_finer = prefetch_finer;
+        vtexd::run(listener, config, stdin_closed)
             .await
             .map_err(|e| e.to_string())
     })
@@ -42,12 +44,17 @@ pub struct DaemonProcess {
 }
 
 impl DaemonProcess {
-    pub fn start(textures: &std::path::Path) -> Result<DaemonProcess, String> {
+    pub fn start(
+        textures: &std::path::Path,
+        prefetch_finer: bool,
+    ) -> Result<DaemonProcess, String> {
         let exe = std::env::current_exe().map_err(|e| e.to_string())?;
-        let mut child = Command::new(exe)
-            .arg("daemon")
-            .arg("--textures")
-            .arg(textures)
+        let mut child = Command::new(exe);
+        child.arg("daemon").arg("--textures").arg(textures);
+        if prefetch_finer {
+            child.arg("--prefetch-finer");
+        }
+        let mut child = child
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .env("RUST_LOG", "warn")

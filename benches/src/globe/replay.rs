@@ -28,6 +28,7 @@ pub struct Counters {
     pub tiles_fetched: u64,
     pub wire_bytes: u64,
     pub tiles_rasterised: u64,
+    pub tiles_prefetched: u64,
     pub daemon_hits: u64,
     pub daemon_misses: u64,
     pub daemon_raster_micros: u64,
@@ -45,6 +46,7 @@ impl Counters {
             tiles_fetched: self.tiles_fetched - before.tiles_fetched,
             wire_bytes: self.wire_bytes - before.wire_bytes,
             tiles_rasterised: self.tiles_rasterised - before.tiles_rasterised,
+            tiles_prefetched: self.tiles_prefetched - before.tiles_prefetched,
             daemon_hits: self.daemon_hits - before.daemon_hits,
             daemon_misses: self.daemon_misses - before.daemon_misses,
             daemon_raster_seconds: (self.daemon_raster_micros - before.daemon_raster_micros) as f64
@@ -103,6 +105,7 @@ impl Lookups for Vector {
             tiles_fetched: mine.tiles_fetched,
             wire_bytes: mine.tiles_fetched * self.texture.layout.tile_bytes() as u64,
             tiles_rasterised: daemon.tiles_rasterised,
+            tiles_prefetched: daemon.tiles_prefetched,
             daemon_hits: daemon.cache_hits,
             daemon_misses: daemon.cache_misses,
             daemon_raster_micros: daemon.raster_micros,

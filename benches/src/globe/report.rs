@@ -17,6 +17,9 @@ use super::stream::{self, Stream};
 pub const REYES_TARGET: f64 = 1.2;
 pub const RAY_TARGET: f64 = 1.5;
 
+/// Altitude at which the whole Isle of Wight fills the view.
+const ISLAND_VIEW_KM: f64 = 40.0;
+
 /// The sharing run: the same Reyes track by several processes at once.
 #[derive(Debug, Default)]
 pub struct Sharing {
@@ -34,6 +37,8 @@ pub struct Sharing {
 #[derive(Debug, Default)]
 pub struct Pictures {
     pub figure1: Option<PathBuf>,
+    /// The frames figure 1 shows: the whole island, and the last.
+    pub figure1_frames: (usize, usize),
     pub contact: Option<PathBuf>,
 }
 
@@ -79,13 +84,30 @@ pub fn pictures(
         .collect();
     let mut done = Pictures::default();
     let largest = methods.last().cloned().unwrap_or_default();
-    if let (Some(v), Some(b)) = (load(&frame(&vector, last)), load(&frame(&largest, last))) {
+    // The last frame, and above it the frame where the whole island is in
+    // view (the camera nearest 40 km up).
+    let island = (0..frames)
+        .min_by(|&a, &b| {
+            let off = |f: usize| {
+                (camera(f, frames, 1, 1).altitude_km / ISLAND_VIEW_KM)
+                    .ln()
+                    .abs()
+            };
+            off(a).total_cmp(&off(b))
+        })
+        .unwrap_or(last);
+    let rows: Vec<Vec<Pixmap>> = [island, last]
+        .iter()
+        .filter_map(|&f| Some(vec![load(&frame(&vector, f))?, load(&frame(&largest, f))?]))
+        .collect();
+    if rows.len() == 2 {
         let path = out.join("figure1.png");
-        picture::side_by_side(&[v, b], 8)
+        picture::sheet(&rows, 8)
             .ok_or("figure 1 is empty")?
             .save_png(&path)
             .map_err(|e| format!("{}: {e}", path.display()))?;
         done.figure1 = Some(path);
+        done.figure1_frames = (island, last);
     }
     let picks: Vec<usize> = (0..6).map(|k| k * last / 5).collect();
     let rows: Vec<Vec<Pixmap>> = methods
@@ -219,7 +241,7 @@ pub fn markdown(e: &Experiment) -> String {
         if let Some((_, peak)) = e.daemon_peaks.iter().find(|(n, _)| n == name) {
             let _ = writeln!(
                 s,
-                "\nThe daemon's peak RSS over both replays: {} MB.",
+                "\nThe daemon's peak RSS over the cold and the warm replay: {} MB.",
                 mb(*peak)
             );
         }
@@ -230,6 +252,17 @@ pub fn markdown(e: &Experiment) -> String {
                  (on its own threads; the client waits for the ones a batch lacks).",
                 cold.texture_seconds, cold.daemon_raster_seconds, cold.tiles_rasterised
             );
+            if let Some(p) = find(&e.runs, "vtex", "cold daemon, prefetch", name) {
+                let _ = writeln!(
+                    s,
+                    "\nThe prefetching daemon rasterised {} tiles, {} of them before any request \
+                     ({:+.0}% raster work), and the replay took {:.3} s.",
+                    p.tiles_rasterised,
+                    p.tiles_prefetched,
+                    100.0 * (p.tiles_rasterised as f64 / cold.tiles_rasterised.max(1) as f64 - 1.0),
+                    p.texture_seconds
+                );
+            }
         }
         s.push('\n');
     }
@@ -238,7 +271,8 @@ pub fn markdown(e: &Experiment) -> String {
     let _ = writeln!(s, "## Targets\n");
     let _ = writeln!(
         s,
-        "| stream | target | against | vtex cold | vtex warm | verdict |\n|---|---:|---|---:|---:|---|"
+        "| stream | target | against | vtex cold | vtex cold, prefetch | vtex warm | verdict |\n\
+         |---|---:|---|---:|---:|---:|---|"
     );
     for (which, target) in [(Stream::Reyes, REYES_TARGET), (Stream::Ray, RAY_TARGET)] {
         let name = which.name();
@@ -247,27 +281,32 @@ pub fn markdown(e: &Experiment) -> String {
                 find(&e.runs, "vtex", c, name)
                     .map(|r| r.texture_seconds / b.texture_seconds.max(1e-12))
             };
-            let (cold, warm) = (ratio("cold daemon"), ratio("warm daemon"));
-            let verdict = match (cold, warm) {
-                (Some(c), Some(w)) => {
-                    let say = |r: f64, what: &str| {
+            let ratios = [
+                ("cold", ratio("cold daemon")),
+                ("prefetch", ratio("cold daemon, prefetch")),
+                ("warm", ratio("warm daemon")),
+            ];
+            let verdict = ratios
+                .iter()
+                .filter_map(|(what, r)| {
+                    r.map(|r| {
                         if r <= target {
                             format!("{what} met")
                         } else {
                             format!("{what} missed by {:.2}×", r / target)
                         }
-                    };
-                    format!("{}; {}", say(c, "cold"), say(w, "warm"))
-                }
-                _ => "not measured".into(),
-            };
+                    })
+                })
+                .collect::<Vec<_>>()
+                .join("; ");
             let show = |r: Option<f64>| r.map_or("—".into(), |r| format!("{r:.2}×"));
             let _ = writeln!(
                 s,
-                "| {name} | ≤ {target}× | {} | {} | {} | {verdict} |",
+                "| {name} | ≤ {target}× | {} | {} | {} | {} | {verdict} |",
                 b.method,
-                show(cold),
-                show(warm)
+                show(ratios[0].1),
+                show(ratios[1].1),
+                show(ratios[2].1)
             );
         }
     }
