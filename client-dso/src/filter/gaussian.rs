@@ -2,9 +2,11 @@
 //! the quad's two half-axes `J = [a/2, b/2]` give the ellipse
 //! `dᵀ Σ⁻¹ d ≤ 1` with `Σ = J Jᵀ`, whose smaller eigenvalue is raised to
 //! `λ₁ / max_anisotropy²` (the cap widens, it never adds texels without
-//! bound) and to which a quarter texel² is added, so that at least the
-//! texels next to the centre carry weight as it moves. Each texel centre
-//! inside weighs `exp(−2 r²) − exp(−2)`, which falls to zero at the rim.
+//! bound), and both eigenvalues are raised to at least one texel² (the
+//! reconstruction: a magnified texture is interpolated smoothly over the
+//! texels around the centre, not shown as blocks, as Heckbert's EWA does by
+//! adding 1). Each texel centre inside weighs `exp(−2 r²) − exp(−2)`, which
+//! falls to zero at the rim.
 //!
 //! Work is bounded by the ellipse's area plus its rows, at the level where
 //! its widened minor axis spans one to two texels.
@@ -16,8 +18,8 @@ use crate::pyramid::Pyramid;
 use crate::source::{self, Plan, TileSource, Window};
 use vtex_proto::tiling::{Layout, TexelRect};
 
-/// Variance (texel²) added for reconstruction.
-const RECONSTRUCTION: f64 = 0.25;
+/// Smallest variance (texel²) along any axis: the reconstruction's radius.
+const RECONSTRUCTION: f64 = 1.0;
 /// Falloff: a weight of `exp(−ALPHA r²)`.
 const ALPHA: f64 = 2.0;
 
@@ -52,13 +54,26 @@ pub(super) fn ellipse(fp: &Footprint, layout: &Pyramid) -> Ellipse {
         q -= k * q;
         r += k * (big - r);
     }
-    p += RECONSTRUCTION;
-    r += RECONSTRUCTION;
+    // Raise the eigenvalues to the reconstruction's: all of Σ when the
+    // larger is below it, else the smaller along its eigenvector.
+    let (big, small) = {
+        let mean = 0.5 * (p + r);
+        let spread = (0.25 * (p - r) * (p - r) + q * q).sqrt();
+        (mean + spread, (mean - spread).max(0.0))
+    };
+    if !(big >= RECONSTRUCTION) {
+        (p, q, r) = (RECONSTRUCTION, 0.0, RECONSTRUCTION);
+    } else if small < RECONSTRUCTION && big > small {
+        let k = (RECONSTRUCTION - small) / (big - small);
+        p += k * (big - p);
+        q -= k * q;
+        r += k * (big - r);
+    }
     let det = p * r - q * q;
     let conic = if det.is_finite() && det > 0.0 {
         [r / det, -2.0 * q / det, p / det]
     } else {
-        // Not reachable for a finite footprint (det ≥ RECONSTRUCTION²); a
+        // Not reachable for a finite footprint (det ≈ λ₁λ₂ ≥ RECONSTRUCTION²); a
         // unit disc keeps the result defined regardless.
         [1.0, 0.0, 1.0]
     };
