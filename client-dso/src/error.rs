@@ -71,7 +71,9 @@ pub enum Error {
     NullPointer(&'static str),
     #[error("invalid argument: {0}")]
     InvalidArgument(String),
-    #[error("unknown filter {0:?} (known: point, bilinear, box)")]
+    #[error(
+        "unknown filter {0:?} (known: point, bilinear, trilinear, box, gaussian, reference; closest, linear, mipmap, disk, ewa, radial-bspline)"
+    )]
     UnknownFilter(String),
     #[error("cannot reach the vtex daemon at {endpoint}: {reason}")]
     Connect { endpoint: String, reason: String },

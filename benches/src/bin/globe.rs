@@ -120,14 +120,17 @@ fn main() -> ExitCode {
     }
 }
 
+/// Largest screen or bitmap side accepted.
+const MAX_SIDE: u64 = 1 << 15;
+
 fn parse_size(s: &str) -> Result<(u64, u64), String> {
     let (w, h) = s
         .split_once('x')
         .ok_or_else(|| format!("{s:?} is not WIDTHxHEIGHT"))?;
     let parse = |v: &str| v.trim().parse::<u64>().map_err(|e| format!("{s:?}: {e}"));
     let (w, h) = (parse(w)?, parse(h)?);
-    if w == 0 || h == 0 || w > 1 << 16 || h > 1 << 16 {
-        return Err(format!("{s:?}: sizes are 1 to 65536"));
+    if w == 0 || h == 0 || w > MAX_SIDE || h > MAX_SIDE {
+        return Err(format!("{s:?}: sides are 1 to {MAX_SIDE}"));
     }
     Ok((w, h))
 }
@@ -284,8 +287,17 @@ fn step(text: &str) {
 /// The whole experiment.
 fn experiment(cli: &Cli) -> Result<(), String> {
     let started = Instant::now();
+    if cli.track.frames == 0 {
+        return Err("the track needs at least one frame".into());
+    }
     parse_size(&cli.track.size)?;
     settings(&cli.track)?;
+    for size in &cli.bitmaps {
+        let (w, _) = parse_size(size)?;
+        if w < 256 || !w.is_multiple_of(256) || !(w / 256).is_power_of_two() {
+            return Err(format!("bitmap {size}: the width is 256 × 2^k texels"));
+        }
+    }
     let frames_dir = cli.work.join("frames");
     std::fs::create_dir_all(&frames_dir).map_err(|e| e.to_string())?;
     std::fs::create_dir_all(&cli.out).map_err(|e| e.to_string())?;
@@ -322,7 +334,6 @@ fn experiment(cli: &Cli) -> Result<(), String> {
 
     // The bitmaps, both streams in one process each (the pyramid is built once).
     for size in &cli.bitmaps {
-        parse_size(size)?;
         step(&format!("bitmap {size}: rasterising, then both streams"));
         let mut child = replay_child(cli, "bitmap", &["--bitmap", size]);
         child

@@ -187,7 +187,9 @@ pub fn markdown(e: &Experiment) -> String {
          micropolygons, one per bundle of {b} rays), summed over the track, one thread. vtex: the \
          daemon in its own process, the client library in the replaying process, each replay a new \
          process with an empty in-process cache; *cold* is a fresh daemon (every tile rasterised \
-         during the replay), *warm* the same daemon replayed again by a new process. Bitmaps: the \
+         during the replay), *warm* the same daemon replayed again by a new process, *prefetch* a \
+         fresh daemon that rasterises the finer tiles under requested ones while a rasteriser \
+         thread is idle (`vtexd --prefetch-finer`). Bitmaps: the \
          map rasterised once, mip-mapped in linear light, every tile resident in the replaying \
          process before the clock starts, read by the same batch and filter code.\n",
         g = stream::GRID,
