@@ -195,6 +195,7 @@ pub fn markdown(e: &Experiment) -> String {
         g = stream::GRID,
         b = stream::BUNDLE
     );
+    s.push_str(&summary(e));
     for which in Stream::ALL {
         let name = which.name();
         let title = match which {
@@ -428,6 +429,54 @@ pub fn markdown(e: &Experiment) -> String {
         }
         s.push('\n');
     }
+    s
+}
+
+/// The short table: texture time of each method on each stream, against
+/// the largest bitmap.
+fn summary(e: &Experiment) -> String {
+    let mut s = String::new();
+    let largest = e
+        .runs
+        .iter()
+        .filter(|r| r.method.starts_with("bitmap"))
+        .map(|r| r.method.clone())
+        .next_back();
+    let against = largest.clone().unwrap_or_default();
+    let _ = writeln!(
+        s,
+        "## Summary\n\n| stream | method | texture time (s) | ÷ {against} | ns/lookup | tiles rasterised |\n\
+         |---|---|---:|---:|---:|---:|"
+    );
+    for which in Stream::ALL {
+        let name = which.name();
+        let base = largest
+            .as_deref()
+            .and_then(|m| find(&e.runs, m, "", name))
+            .map(|r| r.texture_seconds);
+        for r in e.runs.iter().filter(|r| r.stream == name) {
+            let label = if r.condition.is_empty() {
+                r.method.clone()
+            } else {
+                format!("{} ({})", r.method, r.condition)
+            };
+            let ratio = base.map_or("—".into(), |b| {
+                format!("{:.2}×", r.texture_seconds / b.max(1e-12))
+            });
+            let tiles = if r.method == "vtex" {
+                r.tiles_rasterised.to_string()
+            } else {
+                "—".into()
+            };
+            let _ = writeln!(
+                s,
+                "| {name} | {label} | {:.3} | {ratio} | {:.0} | {tiles} |",
+                r.texture_seconds,
+                r.ns_per_lookup()
+            );
+        }
+    }
+    s.push('\n');
     s
 }
 
