@@ -13,9 +13,13 @@ use crate::cache::{Tile, TileCache};
 use crate::client::Texture;
 use crate::colour;
 use crate::error::{Error, Result};
-use crate::filter::{Prepared, Scratch, Settings};
+use crate::filter::{Filter, Prepared, Scratch, Settings};
 use crate::footprint::{self, Quad};
-use crate::source::{Planner, TileSource};
+use crate::pyramid::Pyramid;
+use crate::source::{Plan, Planner, TileSource};
+
+mod hot;
+use hot::{Hot, HotTexels};
 
 /// What a batch did.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -86,9 +90,39 @@ fn run_with(
         scratch,
     } = buffers;
     let area = settings.filter.covers_area();
+    let kind = match settings.filter {
+        Filter::Point => Some(hot::POINT),
+        Filter::Bilinear => Some(hot::BILINEAR),
+        Filter::Trilinear => Some(hot::TRILINEAR),
+        Filter::Gaussian => Some(hot::GAUSSIAN),
+        Filter::Box | Filter::Reference => None,
+    };
+    let mut hot: [Option<Hot>; 2] = [None; 2];
     let mut planner = Planner::default();
     let mut nonfinite = 0;
-    for (index, (q, out)) in quads.iter().zip(out.iter_mut()).enumerate() {
+    let mut index = 0;
+    while index < quads.len() {
+        // Lookups whose texels lie in tiles the last ones read skip the
+        // plan, the search and the dispatch below.
+        if let Some(kind) = kind
+            && hot.iter().any(Option::is_some)
+        {
+            let held = hot.map(|h| h.and_then(|h| tiles.hot(h, layout)));
+            let (rest, results) = (&quads[index..], &mut out[index..]);
+            let run = match kind {
+                hot::POINT => hot::run::<{ hot::POINT }>,
+                hot::BILINEAR => hot::run::<{ hot::BILINEAR }>,
+                hot::TRILINEAR => hot::run::<{ hot::TRILINEAR }>,
+                _ => hot::run::<{ hot::GAUSSIAN }>,
+            };
+            let (done, skipped) = run(&held, texture, settings, rest, results);
+            index += done;
+            nonfinite += skipped;
+            if index == quads.len() {
+                break;
+            }
+        }
+        let (q, out) = (&quads[index], &mut out[index]);
         let Some(fp) = footprint::footprint_for(
             q,
             texture.level0,
@@ -99,6 +133,7 @@ fn run_with(
         ) else {
             nonfinite += 1;
             *out = [0.0; 4];
+            index += 1;
             continue;
         };
         let lookup = settings.filter.prepare_with(&fp, layout, &mut planner);
@@ -108,9 +143,23 @@ fn run_with(
         });
         if ready {
             *out = colour::finish(lookup.eval(layout, &*tiles, scratch), settings.output);
+            for (level, plan) in lookup.reads(layout).into_iter().flatten() {
+                if let Plan::One { x, y, shift } = plan
+                    && let Some(entry) = tiles.find((level, x, y))
+                {
+                    let (ox, oy) = layout.tile_origin(x, y);
+                    hot[(level & 1) as usize] = Some(Hot {
+                        level,
+                        ox: ox - shift.0,
+                        oy: oy - shift.1,
+                        entry,
+                    });
+                }
+            }
         } else {
             pending.push((index, lookup));
         }
+        index += 1;
     }
     let fetched = missing.len();
     if !missing.is_empty() {
@@ -242,6 +291,21 @@ impl BatchTiles {
         let present = tile.is_some();
         self.push(want, tile);
         present
+    }
+
+    /// The texels of a hot tile (one the batch holds whole).
+    #[inline]
+    fn hot(&self, hot: Hot, layout: &Pyramid) -> Option<HotTexels<'_>> {
+        let tile = self.entries.get(hot.entry)?.1.as_ref()?;
+        (tile.texels.len() >= layout.tile_bytes()).then(|| HotTexels {
+            level: hot.level,
+            ox: hot.ox,
+            oy: hot.oy,
+            scale: layout.scale(hot.level),
+            origin: [hot.ox as f64, hot.oy as f64],
+            side: layout.tile_side() as usize,
+            texels: &tile.texels[..],
+        })
     }
 
     /// A fetched tile takes the place of its miss.

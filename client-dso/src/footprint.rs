@@ -43,18 +43,25 @@ impl Footprint {
     /// weight of the finer.
     #[inline]
     pub fn level_pair(&self) -> (u32, u32, f32) {
-        let coarse = self.lod as u32;
-        let weight = (self.lod - coarse as f64) as f32;
-        if weight > 0.0 {
-            (coarse, coarse + 1, weight)
-        } else {
-            (coarse, coarse, 0.0)
-        }
+        level_pair(self.lod)
+    }
+}
+
+/// [`Footprint::level_pair`] of a `lod`.
+#[inline(always)]
+pub(crate) fn level_pair(lod: f64) -> (u32, u32, f32) {
+    let coarse = lod as u32;
+    let weight = (lod - coarse as f64) as f32;
+    if weight > 0.0 {
+        (coarse, coarse + 1, weight)
+    } else {
+        (coarse, coarse, 0.0)
     }
 }
 
 /// The quad's centre and its two axes (means of opposite edges), or `None`
 /// when a corner or a derived value is not finite.
+#[inline]
 pub fn axes(quad: &Quad) -> Option<([f64; 2], [f64; 2], [f64; 2])> {
     let [p0, p1, p2, p3] = *quad;
     let center = [
@@ -69,8 +76,14 @@ pub fn axes(quad: &Quad) -> Option<([f64; 2], [f64; 2], [f64; 2])> {
         0.5 * ((p3[0] - p0[0]) + (p2[0] - p1[0])),
         0.5 * ((p3[1] - p0[1]) + (p2[1] - p1[1])),
     ];
-    let finite = center.iter().chain(&a).chain(&b).all(|x| x.is_finite());
-    finite.then_some((center, a, b))
+    all_finite([center[0], center[1], a[0], a[1], b[0], b[1]]).then_some((center, a, b))
+}
+
+/// Whether every value is finite: `x · 0` is ±0 for finite `x` and NaN
+/// otherwise (one test instead of one branch per value).
+#[inline(always)]
+fn all_finite<const N: usize>(values: [f64; N]) -> bool {
+    values.iter().fold(0.0, |sum, x| sum + x * 0.0) == 0.0
 }
 
 /// The quad of a point and its screen-space derivatives, as OSL and OIIO pass
@@ -106,8 +119,22 @@ pub fn level_and_probes(
     max_level: u32,
     max_anisotropy: f64,
 ) -> (u32, u32) {
+    let (sa, sb) = (squared(a_texels0), squared(b_texels0));
+    level_and_probes_from(a_texels0, b_texels0, sa, sb, max_level, max_anisotropy)
+}
+
+/// [`level_and_probes`] given the axes' squared lengths.
+#[inline(always)]
+fn level_and_probes_from(
+    a_texels0: [f64; 2],
+    b_texels0: [f64; 2],
+    sa: f64,
+    sb: f64,
+    max_level: u32,
+    max_anisotropy: f64,
+) -> (u32, u32) {
     let max_anisotropy = anisotropy_cap(max_anisotropy);
-    let (la, lb) = (length(a_texels0), length(b_texels0));
+    let (la, lb) = (length_from(a_texels0, sa), length_from(b_texels0, sb));
     let major = la.max(lb);
     if !major.is_finite() || major <= 0.0 {
         return (max_level, 1);
@@ -117,7 +144,14 @@ pub fn level_and_probes(
     let level = finest_level_spanning_one_texel(minor).clamp(0, max_level as i64) as u32;
     // Probes about one (widened) minor axis apart, and at least a texel.
     let spacing = minor.max(1.0 / (1u64 << level) as f64);
-    let ratio = (major / spacing).min(max_anisotropy.ceil());
+    // The cap is in [1, 64]: its ceiling without a libm call.
+    let whole_cap = max_anisotropy as u32 as f64;
+    let cap_ceil = if whole_cap < max_anisotropy {
+        whole_cap + 1.0
+    } else {
+        whole_cap
+    };
+    let ratio = (major / spacing).min(cap_ceil);
     // A ceiling that forgives rounding: a square must not get two probes.
     let whole = ratio as u32;
     let probes = if (whole as f64) < ratio - 1e-9 * ratio {
@@ -188,19 +222,14 @@ pub const CENTER_LIMIT: f64 = (1u64 << 20) as f64;
 /// Keeps the arithmetic of every later step finite and its work bounded.
 #[inline]
 fn bounded(center: [f64; 2], a: [f64; 2], b: [f64; 2]) -> ([f64; 2], [f64; 2], [f64; 2]) {
-    let squared = |v: [f64; 2]| v[0] * v[0] + v[1] * v[1];
     let limit = MAX_EXTENT * MAX_EXTENT;
+    let center = center.map(|c| c.clamp(-CENTER_LIMIT, CENTER_LIMIT));
     // Squares first (no root on the common path); NaN or overflow falls through.
-    let shrink = if squared(a) <= limit && squared(b) <= limit {
-        1.0
-    } else {
-        MAX_EXTENT / length(a).max(length(b))
-    };
-    (
-        center.map(|c| c.clamp(-CENTER_LIMIT, CENTER_LIMIT)),
-        a.map(|x| x * shrink),
-        b.map(|x| x * shrink),
-    )
+    if squared(a) <= limit && squared(b) <= limit {
+        return (center, a, b);
+    }
+    let shrink = MAX_EXTENT / length(a).max(length(b));
+    (center, a.map(|x| x * shrink), b.map(|x| x * shrink))
 }
 
 /// The footprint of a quad on a texture whose level 0 is `level0_texels`
@@ -239,29 +268,16 @@ pub fn footprint_for(
     width: f64,
     area: bool,
 ) -> Option<Footprint> {
-    let (center, a, b) = axes(quad)?;
-    let width = if width.is_finite() && width >= 0.0 {
-        width
-    } else {
-        1.0
-    };
-    let (center, a, b) = bounded(center, a.map(|x| x * width), b.map(|x| x * width));
-    let (w, h) = level0_texels;
-    let at = [a[0] * w, a[1] * h];
-    let bt = [b[0] * w, b[1] * h];
-    if !(at.iter().chain(&bt).all(|x| x.is_finite())) {
-        return None;
-    }
-    let (la, lb) = (at[0] * at[0] + at[1] * at[1], bt[0] * bt[0] + bt[1] * bt[1]);
-    let (major, minor) = if la >= lb { (a, b) } else { (b, a) };
-    let lod = lod(length(if la >= lb { at } else { bt }), max_level);
+    let s = scaled(quad, level0_texels, width)?;
+    let (major, minor) = if s.la >= s.lb { (s.a, s.b) } else { (s.b, s.a) };
+    let lod = major_lod(&s, max_level);
     let (level, probes) = if area {
-        level_and_probes(at, bt, max_level, max_anisotropy)
+        level_and_probes_from(s.at, s.bt, s.la, s.lb, max_level, max_anisotropy)
     } else {
         ((lod + 0.5) as u32, 1)
     };
     Some(Footprint {
-        center,
+        center: s.center,
         major,
         minor,
         level,
@@ -271,15 +287,170 @@ pub fn footprint_for(
     })
 }
 
+/// The centre and [`Footprint::lod`] of [`footprint_for`], all an isotropic
+/// filter reads (the same arithmetic, so the same values).
 #[inline]
-pub fn length(v: [f64; 2]) -> f64 {
-    let squared = v[0] * v[0] + v[1] * v[1];
+pub(crate) fn center_and_lod(
+    quad: &Quad,
+    level0_texels: (f64, f64),
+    max_level: u32,
+    width: f64,
+) -> Option<([f64; 2], f64)> {
+    let s = scaled(quad, level0_texels, width)?;
+    Some((s.center, major_lod(&s, max_level)))
+}
+
+/// The [`lod`] of the longer axis.
+#[inline(always)]
+fn major_lod(s: &Scaled, max_level: u32) -> f64 {
+    let (v, squared) = if s.la >= s.lb {
+        (s.at, s.la)
+    } else {
+        (s.bt, s.lb)
+    };
+    lod(length_from(v, squared), max_level)
+}
+
+/// [`center_and_lod`] of each quad, for the common case only: quads whose
+/// arithmetic would leave it (a corner not finite, an axis longer than
+/// [`MAX_EXTENT`], a zero or subnormal axis) are marked not `common`, and
+/// their centre and lod are left for [`center_and_lod`]. The same operations
+/// in the same order, so the same values; without a branch, so that the
+/// lookups of a block are computed side by side.
+#[inline]
+pub(crate) fn centers_and_lods<const N: usize>(
+    quads: &[Quad],
+    level0_texels: (f64, f64),
+    max_level: u32,
+    width: f64,
+    out: &mut Lanes<N>,
+) {
+    let width = if width.is_finite() && width >= 0.0 {
+        width
+    } else {
+        1.0
+    };
+    let (w, h) = level0_texels;
+    let max_level = max_level as f64;
+    let limit = MAX_EXTENT * MAX_EXTENT;
+    for (k, q) in quads.iter().enumerate().take(N) {
+        let [p0, p1, p2, p3] = *q;
+        let c = [
+            0.25 * (p0[0] + p1[0] + p2[0] + p3[0]),
+            0.25 * (p0[1] + p1[1] + p2[1] + p3[1]),
+        ];
+        let a = [
+            0.5 * ((p1[0] - p0[0]) + (p2[0] - p3[0])) * width,
+            0.5 * ((p1[1] - p0[1]) + (p2[1] - p3[1])) * width,
+        ];
+        let b = [
+            0.5 * ((p3[0] - p0[0]) + (p2[0] - p1[0])) * width,
+            0.5 * ((p3[1] - p0[1]) + (p2[1] - p1[1])) * width,
+        ];
+        let finite = all_finite([c[0], c[1], a[0], a[1], b[0], b[1]]);
+        let at = [a[0] * w, a[1] * h];
+        let bt = [b[0] * w, b[1] * h];
+        let (la, lb) = (squared(at), squared(bt));
+        let major = if la >= lb { la } else { lb };
+        let common = finite
+            & (squared(a) <= limit)
+            & (squared(b) <= limit)
+            & (f64::MIN_POSITIVE..=f64::MAX).contains(&major);
+        // `lod` of the root, whose exponent and mantissa are read from its bits.
+        let bits = major.sqrt().to_bits();
+        let exponent =
+            f64::from_bits(0x4330_0000_0000_0000 | ((bits >> 52) & 0x7ff)) - 4503599627370496.0;
+        let mantissa = f64::from_bits((bits & ((1u64 << 52) - 1)) | (1023u64 << 52));
+        let log2 = (exponent - 1023.0) + (mantissa - 1.0);
+        out.center[k] = [
+            c[0].clamp(-CENTER_LIMIT, CENTER_LIMIT),
+            c[1].clamp(-CENTER_LIMIT, CENTER_LIMIT),
+        ];
+        out.lod[k] = (-log2).clamp(0.0, max_level);
+        out.common[k] = common;
+    }
+}
+
+/// Per-lookup results of [`centers_and_lods`].
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Lanes<const N: usize> {
+    pub center: [[f64; 2]; N],
+    pub lod: [f64; N],
+    pub common: [bool; N],
+}
+
+impl<const N: usize> Default for Lanes<N> {
+    fn default() -> Self {
+        Lanes {
+            center: [[0.0; 2]; N],
+            lod: [0.0; N],
+            common: [false; N],
+        }
+    }
+}
+
+/// A quad's centre and axes after the width multiplier and [`bounded`], in
+/// texture space and in texels of level 0 (with their squared lengths).
+struct Scaled {
+    center: [f64; 2],
+    a: [f64; 2],
+    b: [f64; 2],
+    at: [f64; 2],
+    bt: [f64; 2],
+    la: f64,
+    lb: f64,
+}
+
+#[inline(always)]
+fn scaled(quad: &Quad, level0_texels: (f64, f64), width: f64) -> Option<Scaled> {
+    let (center, a, b) = axes(quad)?;
+    let width = if width.is_finite() && width >= 0.0 {
+        width
+    } else {
+        1.0
+    };
+    let (center, a, b) = if width == 1.0 {
+        bounded(center, a, b)
+    } else {
+        bounded(center, a.map(|x| x * width), b.map(|x| x * width))
+    };
+    let (w, h) = level0_texels;
+    let at = [a[0] * w, a[1] * h];
+    let bt = [b[0] * w, b[1] * h];
+    if !all_finite([at[0], at[1], bt[0], bt[1]]) {
+        return None;
+    }
+    let (la, lb) = (squared(at), squared(bt));
+    Some(Scaled {
+        center,
+        a,
+        b,
+        at,
+        bt,
+        la,
+        lb,
+    })
+}
+
+#[inline(always)]
+fn squared(v: [f64; 2]) -> f64 {
+    v[0] * v[0] + v[1] * v[1]
+}
+
+/// [`length`] of `v` given `squared(v)`.
+#[inline(always)]
+fn length_from(v: [f64; 2], squared: f64) -> f64 {
     if squared.is_finite() && squared >= f64::MIN_POSITIVE {
         squared.sqrt()
     } else {
         // Overflow or underflow of the squares.
         v[0].hypot(v[1])
     }
+}
+
+#[inline]
+pub fn length(v: [f64; 2]) -> f64 {
+    length_from(v, squared(v))
 }
 
 #[inline]

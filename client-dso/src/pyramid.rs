@@ -52,6 +52,13 @@ impl Pyramid {
         self.level(level).tiles
     }
 
+    /// Texels per unit of `u` and `v` at `level`: what [`Pyramid::uv_to_texel`]
+    /// multiplies by.
+    #[inline]
+    pub fn scale(&self, level: u32) -> [f64; 2] {
+        self.level(level).scale
+    }
+
     /// Texel coordinates at `level` of a texture-space point or vector
     /// (as [`Layout::uv_to_texel`]).
     #[inline]

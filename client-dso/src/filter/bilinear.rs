@@ -1,7 +1,7 @@
 //! Bilinear interpolation between the four texel centres around the centre.
 
 use super::{Taps, texels};
-use crate::colour::decode;
+use crate::colour::{DECODE, decode};
 use crate::pyramid::Pyramid;
 use crate::source::{Planner, TileSource, Window};
 use vtex_proto::tiling::{Layout, TexelRect};
@@ -13,9 +13,7 @@ pub(super) fn prepare(
     layout: &Pyramid,
     planner: &mut Planner,
 ) -> Taps {
-    let [x, y] = texels(layout, level, center);
-    let (x, y) = (x - 0.5, y - 0.5);
-    let (i, j) = (Layout::texel_index(x), Layout::texel_index(y));
+    let (i, j, fx, fy) = origin(center, level, layout);
     let rect = TexelRect {
         x0: i,
         y0: j,
@@ -26,23 +24,47 @@ pub(super) fn prepare(
         level,
         i,
         j,
-        fx: (x - i as f64).clamp(0.0, 1.0) as f32,
-        fy: (y - j as f64).clamp(0.0, 1.0) as f32,
+        fx,
+        fy,
         plan: planner.plan(layout, level, rect),
         rect,
     }
 }
 
+/// The first of the 2 x 2 texels around `center` at `level`, and the
+/// weights of the far column and row.
+#[inline]
+fn origin(center: [f64; 2], level: u32, layout: &Pyramid) -> (i64, i64, f32, f32) {
+    let [x, y] = texels(layout, level, center);
+    let (x, y) = (x - 0.5, y - 0.5);
+    let (i, j) = (Layout::texel_index(x), Layout::texel_index(y));
+    (
+        i,
+        j,
+        (x - i as f64).clamp(0.0, 1.0) as f32,
+        (y - j as f64).clamp(0.0, 1.0) as f32,
+    )
+}
+
 pub(super) fn eval<S: TileSource + ?Sized>(taps: &Taps, layout: &Pyramid, src: &S) -> [f32; 4] {
     let w = Window::planned(layout, taps.level, taps.plan, src);
-    let (i, j, fx, fy) = (taps.i, taps.j, taps.fx, taps.fy);
-    let [p, q, r, t] = w.quad(i, j);
-    let (a, b, c, d) = (decode(p), decode(q), decode(r), decode(t));
-    let mut out = [0.0; 4];
-    for k in 0..4 {
-        let top = a[k] + (b[k] - a[k]) * fx;
-        let bottom = c[k] + (d[k] - c[k]) * fx;
-        out[k] = top + (bottom - top) * fy;
+    blend(w.quad(taps.i, taps.j), taps.fx, taps.fy)
+}
+
+/// Texels `(i, j)`, `(i+1, j)`, `(i, j+1)`, `(i+1, j+1)` decoded and
+/// interpolated.
+#[inline(always)]
+pub(crate) fn blend([p, q, r, t]: [[u8; 4]; 4], fx: f32, fy: f32) -> [f32; 4] {
+    let lerp = |x: f32, y: f32, w: f32| x + (y - x) * w;
+    if p[3] & q[3] & r[3] & t[3] == 255 {
+        // Opaque (nearly every texel of a map): no branch per texel, and
+        // alpha is 1 (what interpolating ones gives for weights in [0, 1]).
+        let c = |k: usize| {
+            let d = |v: [u8; 4]| DECODE[v[k] as usize];
+            lerp(lerp(d(p), d(q), fx), lerp(d(r), d(t), fx), fy)
+        };
+        return [c(0), c(1), c(2), 1.0];
     }
-    out
+    let (a, b, c, d) = (decode(p), decode(q), decode(r), decode(t));
+    std::array::from_fn(|k| lerp(lerp(a[k], b[k], fx), lerp(c[k], d[k], fx), fy))
 }

@@ -32,7 +32,7 @@ pub struct Ellipse {
     rect: TexelRect,
 }
 
-pub(super) fn ellipse(fp: &Footprint, layout: &Pyramid) -> Ellipse {
+pub(crate) fn ellipse(fp: &Footprint, layout: &Pyramid) -> Ellipse {
     let level = fp.level;
     let center = texels(layout, level, fp.center);
     let a = texels(layout, level, fp.major);
@@ -148,8 +148,20 @@ impl Ellipse {
 
     pub(super) fn eval<S: TileSource + ?Sized>(&self, layout: &Pyramid, src: &S) -> [f32; 4] {
         let window = Window::new(layout, self.level, self.rect, src);
+        self.weigh(|i, j| window.texel(i, j))
+    }
+
+    /// The level and the texels whose centres may lie inside.
+    #[inline]
+    pub(crate) fn reads(&self) -> (u32, TexelRect) {
+        (self.level, self.rect)
+    }
+
+    /// The weighted mean of the texels inside, read with `texel` (which
+    /// must return what a [`Window`] over the rectangle would).
+    #[inline(always)]
+    pub(crate) fn weigh(&self, texel: impl Fn(i64, i64) -> [u8; 4]) -> [f32; 4] {
         let [ca, cb, cc] = self.conic;
-        let rim = (-ALPHA).exp();
         let mut sum = [0.0f64; 4];
         let mut total = 0.0f64;
         self.spans(|j, i0, i1| {
@@ -161,8 +173,8 @@ impl Ellipse {
                 if r2 >= 1.0 {
                     continue;
                 }
-                let w = (-ALPHA * r2).exp() - rim;
-                let p = decode(window.texel(i, j));
+                let w = weight(r2);
+                let p = decode(texel(i, j));
                 for k in 0..4 {
                     sum[k] += w * p[k] as f64;
                 }
@@ -171,8 +183,70 @@ impl Ellipse {
         });
         if !(total > 0.0 && total.is_finite()) {
             let (i, j) = self.nearest();
-            return decode(window.texel(i, j));
+            return decode(texel(i, j));
         }
         sum.map(|s| (s / total) as f32)
+    }
+}
+
+/// Intervals of [`WEIGHTS`] over `r² ∈ [0, 1]`.
+const STEPS: usize = 2048;
+
+/// `exp(−ALPHA r²) − exp(−ALPHA)` at `r² = k / STEPS`, read with linear
+/// interpolation (within 1.2e-7 of the exponentials: a call to `exp` per
+/// texel cost more than the rest of the texel's work).
+static WEIGHTS: [f64; STEPS + 1] = weights();
+
+/// The weight of a texel centre at `r²` (`r² < 1`; NaN stays NaN).
+#[inline(always)]
+fn weight(r2: f64) -> f64 {
+    let x = r2 * STEPS as f64;
+    let k = (x as usize).min(STEPS - 1);
+    let t = x - k as f64;
+    WEIGHTS[k] + (WEIGHTS[k + 1] - WEIGHTS[k]) * t
+}
+
+/// `e^−x` for `x ∈ [0, ALPHA]`, by its series (`exp` is not `const`).
+const fn exp_neg(x: f64) -> f64 {
+    let (mut term, mut sum, mut n) = (1.0f64, 1.0f64, 1);
+    while n < 40 {
+        term = term * -x / n as f64;
+        sum += term;
+        n += 1;
+    }
+    sum
+}
+
+const fn weights() -> [f64; STEPS + 1] {
+    let rim = exp_neg(ALPHA);
+    let mut table = [0.0; STEPS + 1];
+    let mut k = 0;
+    while k < STEPS {
+        table[k] = exp_neg(ALPHA * k as f64 / STEPS as f64) - rim;
+        k += 1;
+    }
+    table
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The table follows the exponential it replaces.
+        #[test]
+        fn weights_are_the_exponential(r2 in 0.0f64..1.0) {
+            let want = (-ALPHA * r2).exp() - (-ALPHA).exp();
+            prop_assert!((weight(r2) - want).abs() <= 1.2e-7, "{} vs {}", weight(r2), want);
+            prop_assert!(weight(r2) >= 0.0);
+        }
+    }
+
+    #[test]
+    fn weights_fall_to_zero_at_the_rim() {
+        assert_eq!(WEIGHTS[STEPS], 0.0);
+        assert!((WEIGHTS[0] - (1.0 - (-ALPHA).exp())).abs() < 1e-15);
+        assert!(weight(1.0 - 1e-12) < 1e-9);
     }
 }

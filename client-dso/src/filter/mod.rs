@@ -18,9 +18,9 @@
 //! deepest level.
 
 mod area;
-mod bilinear;
+pub(crate) mod bilinear;
 mod coverage;
-mod gaussian;
+pub(crate) mod gaussian;
 #[cfg(test)]
 mod hard_cases;
 mod point;
@@ -205,6 +205,12 @@ pub struct Taps {
 }
 
 impl Taps {
+    /// The level read and how.
+    #[inline]
+    pub(crate) fn plan(&self) -> (u32, Plan) {
+        (self.level, self.plan)
+    }
+
     fn touch(&self, layout: &Pyramid, f: &mut impl FnMut(u32, u64, u64)) {
         match self.plan {
             Plan::One { x, y, .. } => f(self.level, x, y),
@@ -214,6 +220,21 @@ impl Taps {
 }
 
 impl Prepared {
+    /// The levels and plans of a lookup's reads, for those that read fixed
+    /// rectangles (point, bilinear, trilinear, gaussian).
+    #[inline]
+    pub(crate) fn reads(&self, layout: &Pyramid) -> [Option<(u32, Plan)>; 2] {
+        match self {
+            Prepared::Point(t) | Prepared::Bilinear(t) => [Some(t.plan()), None],
+            Prepared::Trilinear(coarse, fine, _) => [Some(coarse.plan()), Some(fine.plan())],
+            Prepared::Gaussian(e) => {
+                let (level, rect) = e.reads();
+                [Some((level, source::plan(layout, level, rect))), None]
+            }
+            Prepared::Box(_) | Prepared::Reference(_) => [None, None],
+        }
+    }
+
     /// Calls `f(level, x, y)` for every tile `eval` will read (repeats possible).
     pub fn touch(&self, layout: &Pyramid, f: &mut impl FnMut(u32, u64, u64)) {
         match self {
@@ -246,14 +267,19 @@ impl Prepared {
                 if *weight <= 0.0 {
                     return a;
                 }
-                let b = bilinear::eval(fine, layout, source);
-                std::array::from_fn(|k| a[k] + (b[k] - a[k]) * weight)
+                mix(a, bilinear::eval(fine, layout, source), *weight)
             }
             Prepared::Box(fp) => area::eval(fp, layout, source, scratch),
             Prepared::Gaussian(e) => e.eval(layout, source),
             Prepared::Reference(g) => g.eval(layout, source),
         }
     }
+}
+
+/// Trilinear's blend of its coarse and fine values.
+#[inline(always)]
+pub(crate) fn mix(a: [f32; 4], b: [f32; 4], weight: f32) -> [f32; 4] {
+    std::array::from_fn(|k| a[k] + (b[k] - a[k]) * weight)
 }
 
 /// Working memory a filter may reuse between lookups (one per thread).

@@ -1,0 +1,372 @@
+//! Lookups read from the tiles the batch's last lookups read: while a
+//! lookup's texels fit one of those tiles (as the
+//! [`Planner`](crate::source::Planner) would find), it reads a slice the
+//! batch already holds, with no plan, no search and no dispatch per lookup
+//! (point, bilinear and trilinear: a fixed 1 x 1 or 2 x 2 read). The
+//! arithmetic is the filters' own, so the values are the same as through
+//! [`Prepared::eval`](crate::filter::Prepared::eval).
+
+use crate::client::Texture;
+use crate::colour::{self, Output, decode};
+use crate::filter::{self, Settings, bilinear, gaussian};
+use crate::footprint::{self, Quad};
+use vtex_proto::tiling::TexelRect;
+
+pub(super) const POINT: u8 = 0;
+pub(super) const BILINEAR: u8 = 1;
+pub(super) const TRILINEAR: u8 = 2;
+pub(super) const GAUSSIAN: u8 = 3;
+
+/// A tile of the batch the last lookup at its level (parity) read: the level,
+/// the level texel of its first pixel (in the period last read, as
+/// [`Plan::One`](crate::source::Plan::One) shifts it) and its entry in the
+/// batch's tiles.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Hot {
+    pub level: u32,
+    pub ox: i64,
+    pub oy: i64,
+    pub entry: usize,
+}
+
+/// A hot tile's texels (at least `side²` pixels), with its level's scale
+/// and its first pixel's texel as floats.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct HotTexels<'a> {
+    pub level: u32,
+    pub ox: i64,
+    pub oy: i64,
+    pub scale: [f64; 2],
+    pub origin: [f64; 2],
+    pub side: usize,
+    pub texels: &'a [u8],
+}
+
+const TWO_52: f64 = (1u64 << 52) as f64;
+
+/// Magnitudes below which [`floor`] is exact.
+const FLOOR_LIMIT: f64 = (1u64 << 51) as f64;
+
+/// `x.floor()` for `|x| < FLOOR_LIMIT`, without a libm call (baseline x86-64
+/// has no rounding instruction): adding 1.5 · 2^52 rounds to an integer.
+#[inline(always)]
+fn floor(x: f64) -> f64 {
+    const ROUND: f64 = 6_755_399_441_055_744.0;
+    let r = (x + ROUND) - ROUND;
+    if r > x { r - 1.0 } else { r }
+}
+
+impl HotTexels<'_> {
+    /// For texel coordinates `xy` of the tile's level: the byte offset of
+    /// texel `floor(xy)` and the fractional parts, when the `n x n` texels
+    /// from it lie in the tile. The same texel as [`Layout::texel_index`]
+    /// finds (`floor` is exact in its range, the differences are of
+    /// integers), in float arithmetic with one conversion.
+    ///
+    /// [`Layout::texel_index`]: vtex_proto::tiling::Layout::texel_index
+    #[inline(always)]
+    fn locate(&self, xy: [f64; 2], n: f64) -> Option<(usize, [f64; 2])> {
+        let f = [floor(xy[0]), floor(xy[1])];
+        let d = [f[0] - self.origin[0], f[1] - self.origin[1]];
+        let limit = self.side as f64 - (n - 1.0);
+        let inside = (xy[0].abs() < FLOOR_LIMIT)
+            & (xy[1].abs() < FLOOR_LIMIT)
+            & (d[0] >= 0.0)
+            & (d[0] < limit)
+            & (d[1] >= 0.0)
+            & (d[1] < limit);
+        if !inside {
+            return None;
+        }
+        // An integer below 2^52 is the low bits of itself plus 2^52 (no
+        // saturating conversion).
+        let texel = d[1] * self.side as f64 + d[0];
+        let at = ((texel + TWO_52).to_bits() - TWO_52.to_bits()) as usize * 4;
+        Some((at, [xy[0] - f[0], xy[1] - f[1]]))
+    }
+}
+
+impl HotTexels<'_> {
+    /// Whether the tile's pixels hold every texel of `rect` (of its level).
+    #[inline(always)]
+    fn holds(&self, rect: TexelRect) -> bool {
+        let side = self.side as u64;
+        let d = |a: i64, o: i64| a.wrapping_sub(o) as u64;
+        let (x0, x1) = (d(rect.x0, self.ox), d(rect.x1, self.ox));
+        let (y0, y1) = (d(rect.y0, self.oy), d(rect.y1, self.oy));
+        x0 <= x1 && x1 <= side && y0 <= y1 && y1 <= side
+    }
+
+    /// Texel `(i, j)`, which [`HotTexels::holds`] said the tile has.
+    #[inline(always)]
+    fn texel(&self, i: i64, j: i64) -> [u8; 4] {
+        let at = ((j - self.oy) as usize * self.side + (i - self.ox) as usize) * 4;
+        match self.texels.get(at..at + 4) {
+            Some(p) => [p[0], p[1], p[2], p[3]],
+            None => [0; 4],
+        }
+    }
+}
+
+pub(super) type Held<'a> = [Option<HotTexels<'a>>; 2];
+
+#[inline(always)]
+fn held<'h, 'a>(hot: &'h Held<'a>, level: u32) -> Option<&'h HotTexels<'a>> {
+    hot[(level & 1) as usize]
+        .as_ref()
+        .filter(|t| t.level == level)
+}
+
+/// [`point`]'s value at `center`, read from a hot tile of `level`.
+#[inline(always)]
+fn read_point(hot: &Held<'_>, level: u32, center: [f64; 2]) -> Option<[f32; 4]> {
+    let t = held(hot, level)?;
+    let xy = [center[0] * t.scale[0], center[1] * t.scale[1]];
+    let (at, _) = t.locate(xy, 1.0)?;
+    let p = t.texels.get(at..at + 4)?;
+    Some(decode([p[0], p[1], p[2], p[3]]))
+}
+
+/// [`bilinear`]'s value at `center`, read from a hot tile of `level`.
+#[inline(always)]
+fn read_bilinear(hot: &Held<'_>, level: u32, center: [f64; 2]) -> Option<[f32; 4]> {
+    let t = held(hot, level)?;
+    let xy = [center[0] * t.scale[0] - 0.5, center[1] * t.scale[1] - 0.5];
+    let (at, frac) = t.locate(xy, 2.0)?;
+    let below = at + t.side * 4;
+    let top = t.texels.get(at..at + 8)?;
+    let bottom = t.texels.get(below..below + 8)?;
+    let px = |s: &[u8], k: usize| [s[k], s[k + 1], s[k + 2], s[k + 3]];
+    Some(bilinear::blend(
+        [px(top, 0), px(top, 4), px(bottom, 0), px(bottom, 4)],
+        frac[0].clamp(0.0, 1.0) as f32,
+        frac[1].clamp(0.0, 1.0) as f32,
+    ))
+}
+
+#[inline(always)]
+fn lookup<const KIND: u8>(hot: &Held<'_>, center: [f64; 2], lod: f64) -> Option<[f32; 4]> {
+    match KIND {
+        POINT => read_point(hot, (lod + 0.5) as u32, center),
+        BILINEAR => read_bilinear(hot, (lod + 0.5) as u32, center),
+        _ => {
+            let (coarse, fine, weight) = footprint::level_pair(lod);
+            let a = read_bilinear(hot, coarse, center)?;
+            if weight <= 0.0 {
+                return Some(a);
+            }
+            let b = read_bilinear(hot, fine, center)?;
+            Some(filter::mix(a, b, weight))
+        }
+    }
+}
+
+/// Filters lookups from the start of `quads` while their texels lie in
+/// `hot`; returns how many it did and how many of those had a non-finite
+/// corner.
+pub(super) fn run<const KIND: u8>(
+    hot: &Held<'_>,
+    texture: &Texture,
+    settings: &Settings,
+    quads: &[Quad],
+    out: &mut [[f32; 4]],
+) -> (usize, usize) {
+    if KIND == GAUSSIAN {
+        return gaussian(hot, texture, settings, quads, out);
+    }
+    let layout = &texture.pyramid;
+    let max_level = layout.max_level();
+    let mut nonfinite = 0;
+    let mut start = 0;
+    for (quads, out) in quads.chunks(BLOCK).zip(out.chunks_mut(BLOCK)) {
+        // The footprints first: their arithmetic (a root, a logarithm) is
+        // independent from one lookup to the next, and runs ahead of the reads.
+        let mut lanes = footprint::Lanes::<BLOCK>::default();
+        footprint::centers_and_lods(quads, texture.level0, max_level, settings.width, &mut lanes);
+        for (done, (q, out)) in quads.iter().zip(out.iter_mut()).enumerate() {
+            let (center, lod) = if lanes.common[done] {
+                (lanes.center[done], lanes.lod[done])
+            } else if let Some(found) =
+                footprint::center_and_lod(q, texture.level0, max_level, settings.width)
+            {
+                found
+            } else {
+                nonfinite += 1;
+                *out = [0.0; 4];
+                continue;
+            };
+            let Some(value) = lookup::<KIND>(hot, center, lod) else {
+                return (start + done, nonfinite);
+            };
+            *out = finish(value, settings.output);
+        }
+        start += quads.len();
+    }
+    (start, nonfinite)
+}
+
+fn gaussian(
+    hot: &Held<'_>,
+    texture: &Texture,
+    settings: &Settings,
+    quads: &[Quad],
+    out: &mut [[f32; 4]],
+) -> (usize, usize) {
+    let layout = &texture.pyramid;
+    let mut nonfinite = 0;
+    for (done, (q, out)) in quads.iter().zip(out.iter_mut()).enumerate() {
+        let Some(fp) = footprint::footprint_for(
+            q,
+            texture.level0,
+            layout.max_level(),
+            settings.max_anisotropy,
+            settings.width,
+            true,
+        ) else {
+            nonfinite += 1;
+            *out = [0.0; 4];
+            continue;
+        };
+        let e = gaussian::ellipse(&fp, layout);
+        let (level, rect) = e.reads();
+        let Some(t) = held(hot, level).filter(|t| t.holds(rect)) else {
+            return (done, nonfinite);
+        };
+        *out = finish(e.weigh(|i, j| t.texel(i, j)), settings.output);
+    }
+    (quads.len(), nonfinite)
+}
+
+#[inline(always)]
+fn finish(value: [f32; 4], output: Output) -> [f32; 4] {
+    match output {
+        Output::Linear => finish_linear(value),
+        output => colour::finish(value, output),
+    }
+}
+
+/// Lookups whose footprints are computed together.
+const BLOCK: usize = 32;
+
+/// [`colour::finish`] for linear output, inlined into the loop.
+#[inline(always)]
+fn finish_linear(v: [f32; 4]) -> [f32; 4] {
+    let a = if v[3].is_nan() {
+        0.0
+    } else {
+        v[3].clamp(0.0, 1.0)
+    };
+    let c = |x: f32| if x.is_nan() { 0.0 } else { x.clamp(0.0, a) };
+    [c(v[0]), c(v[1]), c(v[2]), a]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::batch;
+    use crate::cache::{Tile, TileCache};
+    use crate::filter::tests::{parallelogram, world};
+    use crate::filter::{Filter, Scratch};
+    use crate::source::TileSource;
+    use crate::source::tests::{Synthetic, hashed_texel};
+    use proptest::prelude::*;
+    use std::sync::Arc;
+    use vtex_proto::tiling::{TileKey, WrapMode};
+
+    const WRAPS: [WrapMode; 3] = [WrapMode::Periodic, WrapMode::Clamp, WrapMode::Black];
+
+    /// A renderer's grid: `n x n` quads `size` across, rotated, with jitter
+    /// (so lookups cross tiles, levels and, near the edges, seams).
+    fn grid(
+        origin: [f64; 2],
+        size: f64,
+        angle: f64,
+        stretch: f64,
+        n: usize,
+        jitter: &[f64],
+    ) -> Vec<Quad> {
+        let (s, c) = angle.sin_cos();
+        let a = [size * stretch * c, size * stretch * s];
+        let b = [-size * s, size * c];
+        (0..n * n)
+            .map(|k| {
+                let (i, j) = ((k % n) as f64, (k / n) as f64);
+                let grow = 1.0 + jitter[k % jitter.len()];
+                let centre = [
+                    origin[0] + i * a[0] + j * b[0],
+                    origin[1] + i * a[1] + j * b[1],
+                ];
+                parallelogram(centre, a.map(|x| x * grow), b)
+            })
+            .collect()
+    }
+
+    proptest! {
+        /// Through the batch (hot tiles, blocks of footprints) every value is
+        /// the one the filter gives for the lookup alone, bit for bit.
+        #[test]
+        fn batch_equals_lookups_alone(
+            u in -0.1f64..1.1, v in -0.1f64..1.1, log_size in -5.0f64..-1.0,
+            angle in 0.0f64..std::f64::consts::TAU, log_stretch in 0.0f64..3.0,
+            jitter in prop::collection::vec(-0.6f64..0.6, 1..40),
+            f in 0usize..4, wu in 0usize..3, wv in 0usize..3, encoded in prop::bool::ANY,
+            holes in prop::collection::vec(0usize..400, 0..3),
+        ) {
+            let layout = world([WRAPS[wu], WRAPS[wv]]);
+            let source = Synthetic::new(layout, hashed_texel);
+            let filter = [Filter::Point, Filter::Bilinear, Filter::Trilinear, Filter::Gaussian][f];
+            let mut quads = grid([u, v], 10f64.powf(log_size), angle, log_stretch.exp2(), 20, &jitter);
+            for h in holes {
+                if let Some(q) = quads.get_mut(h) {
+                    q[1][0] = f64::NAN;
+                }
+            }
+            let mut settings = Settings::new(filter);
+            if encoded {
+                settings.output = Output::Encoded;
+            }
+            let texture = Texture::new(3, "t", layout);
+            let cache = TileCache::new(1 << 30);
+            let mut out = vec![[f32::NAN; 4]; quads.len()];
+            // Twice: the first batch fetches its tiles (and filters after),
+            // the second finds them in the L1, as renderers' batches mostly do.
+            let fetch = |keys: &[TileKey]| {
+                Ok(keys
+                    .iter()
+                    .map(|k| {
+                        Arc::new(Tile {
+                            key: *k,
+                            side: layout.tile_side(),
+                            texels: bytes::Bytes::copy_from_slice(source.tile(k.level, k.x, k.y).unwrap()),
+                        })
+                    })
+                    .collect())
+            };
+            batch::run(&texture, &settings, &quads, &mut out, &cache, fetch).unwrap();
+            let mut out = vec![[f32::NAN; 4]; quads.len()];
+            let outcome = batch::run(&texture, &settings, &quads, &mut out, &cache, fetch).unwrap();
+            prop_assert_eq!(outcome.fetched, 0);
+            let mut nonfinite = 0;
+            for (q, got) in quads.iter().zip(&out) {
+                let want = match footprint::footprint_for(q, texture.level0, layout.max_level(), 32.0, 1.0, filter.covers_area()) {
+                    Some(fp) => colour::finish(
+                        filter.prepare(&fp, &texture.pyramid).eval(&texture.pyramid, &source, &mut Scratch::default()),
+                        settings.output,
+                    ),
+                    None => {
+                        nonfinite += 1;
+                        [0.0; 4]
+                    }
+                };
+                prop_assert_eq!(got.map(f32::to_bits), want.map(f32::to_bits), "{:?} {:?}", filter, q);
+            }
+            prop_assert_eq!(outcome.nonfinite, nonfinite);
+        }
+
+        #[test]
+        fn linear_finish_is_finish(v in prop::array::uniform4(prop::num::f32::ANY)) {
+            let (got, want) = (finish_linear(v), colour::finish(v, Output::Linear));
+            prop_assert_eq!(got.map(f32::to_bits), want.map(f32::to_bits));
+        }
+    }
+}
