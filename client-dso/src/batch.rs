@@ -14,7 +14,7 @@ use crate::client::Texture;
 use crate::colour;
 use crate::error::{Error, Result};
 use crate::filter::{Filter, Prepared, Scratch, Settings};
-use crate::footprint::{self, Quad};
+use crate::footprint::{self, Footprint, Lanes, Quad};
 use crate::pyramid::Pyramid;
 use crate::source::{Plan, Planner, TileSource};
 
@@ -41,6 +41,7 @@ struct Buffers {
     tiles: BatchTiles,
     missing: Vec<TileKey>,
     scratch: Scratch,
+    lanes: Lanes,
 }
 
 thread_local! {
@@ -88,18 +89,27 @@ fn run_with(
         tiles,
         missing,
         scratch,
+        lanes,
     } = buffers;
     let area = settings.filter.covers_area();
-    let kind = match settings.filter {
+    let mut kind = match settings.filter {
         Filter::Point => Some(hot::POINT),
         Filter::Bilinear => Some(hot::BILINEAR),
         Filter::Trilinear => Some(hot::TRILINEAR),
         Filter::Gaussian => Some(hot::GAUSSIAN),
         Filter::Box | Filter::Reference => None,
     };
+    if matches!(
+        settings.filter,
+        Filter::Point | Filter::Bilinear | Filter::Trilinear
+    ) {
+        // The footprints first, side by side (see `footprint::Lanes`).
+        lanes.compute(quads, texture.level0, layout.max_level(), settings.width);
+    }
     let mut hot: [Option<Hot>; 2] = [None; 2];
     let mut planner = Planner::default();
     let mut nonfinite = 0;
+    let mut general = 0;
     let mut index = 0;
     while index < quads.len() {
         // Lookups whose texels lie in tiles the last ones read skip the
@@ -108,29 +118,41 @@ fn run_with(
             && hot.iter().any(Option::is_some)
         {
             let held = hot.map(|h| h.and_then(|h| tiles.hot(h, layout)));
-            let (rest, results) = (&quads[index..], &mut out[index..]);
             let run = match kind {
                 hot::POINT => hot::run::<{ hot::POINT }>,
                 hot::BILINEAR => hot::run::<{ hot::BILINEAR }>,
                 hot::TRILINEAR => hot::run::<{ hot::TRILINEAR }>,
                 _ => hot::run::<{ hot::GAUSSIAN }>,
             };
-            let (done, skipped) = run(&held, texture, settings, rest, results);
+            let (done, skipped) = run(&held, texture, settings, quads, out, lanes, index);
             index += done;
             nonfinite += skipped;
             if index == quads.len() {
                 break;
             }
         }
+        // An incoherent batch (a ray tracer's) rarely reads the tile the
+        // last lookup read: it takes the general path alone, which measured
+        // faster there than keeping tiles hot for it.
+        general += 1;
+        if general > INCOHERENT_AFTER && general * 4 > index {
+            kind = None;
+        }
+        let iso = kind.is_some_and(|k| k != hot::GAUSSIAN);
         let (q, out) = (&quads[index], &mut out[index]);
-        let Some(fp) = footprint::footprint_for(
-            q,
-            texture.level0,
-            layout.max_level(),
-            settings.max_anisotropy,
-            settings.width,
-            area,
-        ) else {
+        let fp = if iso && lanes.common[index] {
+            Some(Footprint::isotropic(lanes.center[index], lanes.lod[index]))
+        } else {
+            footprint::footprint_for(
+                q,
+                texture.level0,
+                layout.max_level(),
+                settings.max_anisotropy,
+                settings.width,
+                area,
+            )
+        };
+        let Some(fp) = fp else {
             nonfinite += 1;
             *out = [0.0; 4];
             index += 1;
@@ -142,20 +164,32 @@ fn run_with(
             ready &= tiles.resolve((level, x, y), texture.id, cache, missing);
         });
         if ready {
-            *out = colour::finish(lookup.eval(layout, &*tiles, scratch), settings.output);
-            for (level, plan) in lookup.reads(layout).into_iter().flatten() {
-                if let Plan::One { x, y, shift } = plan
-                    && let Some(entry) = tiles.find((level, x, y))
-                {
-                    let (ox, oy) = layout.tile_origin(x, y);
-                    hot[(level & 1) as usize] = Some(Hot {
-                        level,
-                        ox: ox - shift.0,
-                        oy: oy - shift.1,
-                        entry,
-                    });
+            if kind.is_some() {
+                for (level, plan) in lookup.reads(layout).into_iter().flatten() {
+                    if let Plan::One { x, y, shift } = plan
+                        && let Some(entry) = tiles.find((level, x, y))
+                    {
+                        let (ox, oy) = layout.tile_origin(x, y);
+                        hot[(level & 1) as usize] = Some(Hot {
+                            level,
+                            ox: ox - shift.0,
+                            oy: oy - shift.1,
+                            entry,
+                        });
+                    }
                 }
             }
+            // Read from the tiles just made hot where it can (most lookups
+            // of an incoherent batch get here).
+            let held = hot.map(|h| h.and_then(|h| tiles.hot(h, layout)));
+            let value = match kind {
+                Some(hot::POINT) => hot::lookup::<{ hot::POINT }>(&held, fp.center, fp.lod),
+                Some(hot::BILINEAR) => hot::lookup::<{ hot::BILINEAR }>(&held, fp.center, fp.lod),
+                Some(hot::TRILINEAR) => hot::lookup::<{ hot::TRILINEAR }>(&held, fp.center, fp.lod),
+                _ => None,
+            };
+            let value = value.unwrap_or_else(|| lookup.eval(layout, &*tiles, scratch));
+            *out = colour::finish(value, settings.output);
         } else {
             pending.push((index, lookup));
         }
@@ -180,6 +214,10 @@ fn run_with(
         nonfinite,
     })
 }
+
+/// Lookups of a batch through the general path after which, if they are
+/// more than a quarter of those so far, the batch stops keeping tiles hot.
+const INCOHERENT_AFTER: usize = 32;
 
 type Where = (u32, u64, u64);
 

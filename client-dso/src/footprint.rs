@@ -33,6 +33,21 @@ pub struct Footprint {
 }
 
 impl Footprint {
+    /// The footprint an isotropic filter (point, bilinear, trilinear) reads:
+    /// its centre and `lod`, and the nearest level (no axes).
+    #[inline]
+    pub(crate) fn isotropic(center: [f64; 2], lod: f64) -> Footprint {
+        Footprint {
+            center,
+            major: [0.0; 2],
+            minor: [0.0; 2],
+            level: (lod + 0.5) as u32,
+            probes: 1,
+            lod,
+            max_anisotropy: DEFAULT_MAX_ANISOTROPY,
+        }
+    }
+
     /// The one level of a single-level isotropic filter: the nearest to `lod`.
     #[inline]
     pub fn nearest_level(&self) -> u32 {
@@ -318,12 +333,12 @@ fn major_lod(s: &Scaled, max_level: u32) -> f64 {
 /// in the same order, so the same values; without a branch, so that the
 /// lookups of a block are computed side by side.
 #[inline]
-pub(crate) fn centers_and_lods<const N: usize>(
+fn centers_and_lods(
     quads: &[Quad],
     level0_texels: (f64, f64),
     max_level: u32,
     width: f64,
-    out: &mut Lanes<N>,
+    out: (&mut [[f64; 2]], &mut [f64], &mut [bool]),
 ) {
     let width = if width.is_finite() && width >= 0.0 {
         width
@@ -333,7 +348,12 @@ pub(crate) fn centers_and_lods<const N: usize>(
     let (w, h) = level0_texels;
     let max_level = max_level as f64;
     let limit = MAX_EXTENT * MAX_EXTENT;
-    for (k, q) in quads.iter().enumerate().take(N) {
+    let (centers, lods, commons) = out;
+    let lanes = centers
+        .iter_mut()
+        .zip(lods.iter_mut())
+        .zip(commons.iter_mut());
+    for (q, ((center, lod), is_common)) in quads.iter().zip(lanes) {
         let [p0, p1, p2, p3] = *q;
         let c = [
             0.25 * (p0[0] + p1[0] + p2[0] + p3[0]),
@@ -362,30 +382,43 @@ pub(crate) fn centers_and_lods<const N: usize>(
             f64::from_bits(0x4330_0000_0000_0000 | ((bits >> 52) & 0x7ff)) - 4503599627370496.0;
         let mantissa = f64::from_bits((bits & ((1u64 << 52) - 1)) | (1023u64 << 52));
         let log2 = (exponent - 1023.0) + (mantissa - 1.0);
-        out.center[k] = [
+        *center = [
             c[0].clamp(-CENTER_LIMIT, CENTER_LIMIT),
             c[1].clamp(-CENTER_LIMIT, CENTER_LIMIT),
         ];
-        out.lod[k] = (-log2).clamp(0.0, max_level);
-        out.common[k] = common;
+        *lod = (-log2).clamp(0.0, max_level);
+        *is_common = common;
     }
 }
 
-/// Per-lookup results of [`centers_and_lods`].
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Lanes<const N: usize> {
-    pub center: [[f64; 2]; N],
-    pub lod: [f64; N],
-    pub common: [bool; N],
+/// [`centers_and_lods`] of a batch (kept between batches: no allocation once
+/// warm).
+#[derive(Debug, Default)]
+pub(crate) struct Lanes {
+    pub center: Vec<[f64; 2]>,
+    pub lod: Vec<f64>,
+    pub common: Vec<bool>,
 }
 
-impl<const N: usize> Default for Lanes<N> {
-    fn default() -> Self {
-        Lanes {
-            center: [[0.0; 2]; N],
-            lod: [0.0; N],
-            common: [false; N],
-        }
+impl Lanes {
+    pub(crate) fn compute(
+        &mut self,
+        quads: &[Quad],
+        level0_texels: (f64, f64),
+        max_level: u32,
+        width: f64,
+    ) {
+        let n = quads.len();
+        self.center.resize(n, [0.0; 2]);
+        self.lod.resize(n, 0.0);
+        self.common.resize(n, false);
+        centers_and_lods(
+            quads,
+            level0_texels,
+            max_level,
+            width,
+            (&mut self.center, &mut self.lod, &mut self.common),
+        );
     }
 }
 

@@ -9,7 +9,7 @@
 use crate::client::Texture;
 use crate::colour::{self, Output, decode};
 use crate::filter::{self, Settings, bilinear, gaussian};
-use crate::footprint::{self, Quad};
+use crate::footprint::{self, Lanes, Quad};
 use vtex_proto::tiling::TexelRect;
 
 pub(super) const POINT: u8 = 0;
@@ -144,8 +144,14 @@ fn read_bilinear(hot: &Held<'_>, level: u32, center: [f64; 2]) -> Option<[f32; 4
     ))
 }
 
+/// An isotropic lookup's value (before [`colour::finish`]) when its taps lie
+/// in `hot`.
 #[inline(always)]
-fn lookup<const KIND: u8>(hot: &Held<'_>, center: [f64; 2], lod: f64) -> Option<[f32; 4]> {
+pub(super) fn lookup<const KIND: u8>(
+    hot: &Held<'_>,
+    center: [f64; 2],
+    lod: f64,
+) -> Option<[f32; 4]> {
     match KIND {
         POINT => read_point(hot, (lod + 0.5) as u32, center),
         BILINEAR => read_bilinear(hot, (lod + 0.5) as u32, center),
@@ -170,39 +176,39 @@ pub(super) fn run<const KIND: u8>(
     settings: &Settings,
     quads: &[Quad],
     out: &mut [[f32; 4]],
+    lanes: &Lanes,
+    from: usize,
 ) -> (usize, usize) {
+    let (quads, out) = (&quads[from..], &mut out[from..]);
     if KIND == GAUSSIAN {
         return gaussian(hot, texture, settings, quads, out);
     }
-    let layout = &texture.pyramid;
-    let max_level = layout.max_level();
+    let max_level = texture.pyramid.max_level();
     let mut nonfinite = 0;
-    let mut start = 0;
-    for (quads, out) in quads.chunks(BLOCK).zip(out.chunks_mut(BLOCK)) {
-        // The footprints first: their arithmetic (a root, a logarithm) is
-        // independent from one lookup to the next, and runs ahead of the reads.
-        let mut lanes = footprint::Lanes::<BLOCK>::default();
-        footprint::centers_and_lods(quads, texture.level0, max_level, settings.width, &mut lanes);
-        for (done, (q, out)) in quads.iter().zip(out.iter_mut()).enumerate() {
-            let (center, lod) = if lanes.common[done] {
-                (lanes.center[done], lanes.lod[done])
-            } else if let Some(found) =
-                footprint::center_and_lod(q, texture.level0, max_level, settings.width)
-            {
-                found
-            } else {
-                nonfinite += 1;
-                *out = [0.0; 4];
-                continue;
-            };
-            let Some(value) = lookup::<KIND>(hot, center, lod) else {
-                return (start + done, nonfinite);
-            };
-            *out = finish(value, settings.output);
-        }
-        start += quads.len();
+    let lanes = lanes.center[from..]
+        .iter()
+        .zip(&lanes.lod[from..])
+        .zip(&lanes.common[from..]);
+    for (done, ((q, out), ((&center, &lod), &common))) in
+        quads.iter().zip(out.iter_mut()).zip(lanes).enumerate()
+    {
+        let (center, lod) = if common {
+            (center, lod)
+        } else if let Some(found) =
+            footprint::center_and_lod(q, texture.level0, max_level, settings.width)
+        {
+            found
+        } else {
+            nonfinite += 1;
+            *out = [0.0; 4];
+            continue;
+        };
+        let Some(value) = lookup::<KIND>(hot, center, lod) else {
+            return (done, nonfinite);
+        };
+        *out = finish(value, settings.output);
     }
-    (start, nonfinite)
+    (quads.len(), nonfinite)
 }
 
 fn gaussian(
@@ -244,9 +250,6 @@ fn finish(value: [f32; 4], output: Output) -> [f32; 4] {
         output => colour::finish(value, output),
     }
 }
-
-/// Lookups whose footprints are computed together.
-const BLOCK: usize = 32;
 
 /// [`colour::finish`] for linear output, inlined into the loop.
 #[inline(always)]
@@ -310,12 +313,16 @@ mod tests {
             angle in 0.0f64..std::f64::consts::TAU, log_stretch in 0.0f64..3.0,
             jitter in prop::collection::vec(-0.6f64..0.6, 1..40),
             f in 0usize..4, wu in 0usize..3, wv in 0usize..3, encoded in prop::bool::ANY,
-            holes in prop::collection::vec(0usize..400, 0..3),
+            holes in prop::collection::vec(0usize..400, 0..3), scatter in prop::bool::ANY,
         ) {
             let layout = world([WRAPS[wu], WRAPS[wv]]);
             let source = Synthetic::new(layout, hashed_texel);
             let filter = [Filter::Point, Filter::Bilinear, Filter::Trilinear, Filter::Gaussian][f];
             let mut quads = grid([u, v], 10f64.powf(log_size), angle, log_stretch.exp2(), 20, &jitter);
+            if scatter {
+                // Out of order, as a ray tracer's batch: few lookups share a tile.
+                quads = (0..quads.len()).map(|k| quads[k * 37 % quads.len()]).collect();
+            }
             for h in holes {
                 if let Some(q) = quads.get_mut(h) {
                     q[1][0] = f64::NAN;
