@@ -238,7 +238,14 @@ fn gaussian(
         let Some(t) = held(hot, level).filter(|t| t.holds(rect)) else {
             return (done, nonfinite);
         };
-        *out = finish(e.weigh(|i, j| t.texel(i, j)), settings.output);
+        let row = |j: i64, i0: i64, i1: i64| {
+            // Inside the tile: `holds` said so for the whole rectangle.
+            let at = ((j - t.oy) as usize * t.side + (i0 - t.ox) as usize) * 4;
+            let end = at + (i1 - i0) as usize * 4;
+            let pixels = t.texels.get(at..end).unwrap_or(&[]);
+            pixels.chunks_exact(4).map(|p| [p[0], p[1], p[2], p[3]])
+        };
+        *out = finish(e.weigh(row, |i, j| t.texel(i, j)), settings.output);
     }
     (quads.len(), nonfinite)
 }

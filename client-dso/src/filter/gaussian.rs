@@ -56,7 +56,8 @@ pub(crate) fn ellipse(fp: &Footprint, layout: &Pyramid) -> Ellipse {
     r += RECONSTRUCTION;
     let det = p * r - q * q;
     let conic = if det.is_finite() && det > 0.0 {
-        [r / det, -2.0 * q / det, p / det]
+        let inverse = 1.0 / det;
+        [r * inverse, -2.0 * q * inverse, p * inverse]
     } else {
         // Not reachable for a finite footprint (det ≥ RECONSTRUCTION²); a
         // unit disc keeps the result defined regardless.
@@ -65,10 +66,10 @@ pub(crate) fn ellipse(fp: &Footprint, layout: &Pyramid) -> Ellipse {
     // Texel centres (i + ½) within the bounding box ±(√Σxx, √Σyy).
     let (hx, hy) = (p.sqrt(), r.sqrt());
     let rect = TexelRect {
-        x0: Layout::texel_index(center[0] - hx - 0.5),
-        y0: Layout::texel_index(center[1] - hy - 0.5),
-        x1: Layout::texel_index(center[0] + hx - 0.5).saturating_add(2),
-        y1: Layout::texel_index(center[1] + hy - 0.5).saturating_add(2),
+        x0: index(center[0] - hx - 0.5),
+        y0: index(center[1] - hy - 0.5),
+        x1: index(center[0] + hx - 0.5).saturating_add(2),
+        y1: index(center[1] + hy - 0.5).saturating_add(2),
     };
     Ellipse {
         level,
@@ -89,6 +90,7 @@ impl Ellipse {
     /// may lie inside (a superset by at most the rounding at each end).
     fn spans(&self, mut f: impl FnMut(i64, i64, i64)) {
         let [ca, cb, cc] = self.conic;
+        let half_inverse = 0.5 / ca;
         for j in self.rect.y0..self.rect.y1 {
             let dy = j as f64 + 0.5 - self.center[1];
             // Solve ca dx² + cb dy dx + (cc dy² − 1) < 0 for the row's span.
@@ -98,10 +100,10 @@ impl Ellipse {
                 continue;
             }
             let root = disc.sqrt();
-            let lo = (-lin - root) / (2.0 * ca) + self.center[0] - 0.5;
-            let hi = (-lin + root) / (2.0 * ca) + self.center[0] - 0.5;
-            let i0 = Layout::texel_index(lo).saturating_add(1).max(self.rect.x0);
-            let i1 = Layout::texel_index(hi).saturating_add(1).min(self.rect.x1);
+            let lo = (-lin - root) * half_inverse + self.center[0] - 0.5;
+            let hi = (-lin + root) * half_inverse + self.center[0] - 0.5;
+            let i0 = index(lo).saturating_add(1).max(self.rect.x0);
+            let i1 = index(hi).saturating_add(1).min(self.rect.x1);
             if i0 < i1 {
                 f(j, i0, i1);
             }
@@ -147,8 +149,11 @@ impl Ellipse {
     }
 
     pub(super) fn eval<S: TileSource + ?Sized>(&self, layout: &Pyramid, src: &S) -> [f32; 4] {
-        let window = Window::new(layout, self.level, self.rect, src);
-        self.weigh(|i, j| window.texel(i, j))
+        let window = &Window::new(layout, self.level, self.rect, src);
+        self.weigh(
+            |j, i0, i1| (i0..i1).map(move |i| window.texel(i, j)),
+            |i, j| window.texel(i, j),
+        )
     }
 
     /// The level and the texels whose centres may lie inside.
@@ -157,24 +162,29 @@ impl Ellipse {
         (self.level, self.rect)
     }
 
-    /// The weighted mean of the texels inside, read with `texel` (which
-    /// must return what a [`Window`] over the rectangle would).
+    /// The weighted mean of the texels inside: `row(j, i0, i1)` gives texels
+    /// `i0..i1` of row `j`, `texel(i, j)` one texel (as a [`Window`] over the
+    /// rectangle would).
     #[inline(always)]
-    pub(crate) fn weigh(&self, texel: impl Fn(i64, i64) -> [u8; 4]) -> [f32; 4] {
+    pub(crate) fn weigh<R: Iterator<Item = [u8; 4]>>(
+        &self,
+        row: impl Fn(i64, i64, i64) -> R,
+        texel: impl Fn(i64, i64) -> [u8; 4],
+    ) -> [f32; 4] {
         let [ca, cb, cc] = self.conic;
         let mut sum = [0.0f64; 4];
         let mut total = 0.0f64;
         self.spans(|j, i0, i1| {
             let dy = j as f64 + 0.5 - self.center[1];
             let (lin, quad) = (cb * dy, cc * dy * dy);
-            for i in i0..i1 {
+            for (i, p) in (i0..i1).zip(row(j, i0, i1)) {
                 let dx = i as f64 + 0.5 - self.center[0];
                 let r2 = ca * dx * dx + lin * dx + quad;
                 if r2 >= 1.0 {
                     continue;
                 }
                 let w = weight(r2);
-                let p = decode(texel(i, j));
+                let p = decode(p);
                 for k in 0..4 {
                     sum[k] += w * p[k] as f64;
                 }
@@ -189,6 +199,20 @@ impl Ellipse {
     }
 }
 
+/// [`Layout::texel_index`], without its clamps and correction where the
+/// coordinate is small: adding 1.5 · 2^52 rounds it to an integer, which is
+/// then the low bits of the sum.
+#[inline(always)]
+fn index(x: f64) -> i64 {
+    const ROUND: f64 = 6_755_399_441_055_744.0;
+    if x.abs() >= (1u64 << 51) as f64 || x.is_nan() {
+        return Layout::texel_index(x);
+    }
+    let y = x + ROUND;
+    let k = y.to_bits() as i64 - ROUND.to_bits() as i64;
+    if y - ROUND > x { k - 1 } else { k }
+}
+
 /// Intervals of [`WEIGHTS`] over `r² ∈ [0, 1]`.
 const STEPS: usize = 2048;
 
@@ -201,7 +225,8 @@ static WEIGHTS: [f64; STEPS + 1] = weights();
 #[inline(always)]
 fn weight(r2: f64) -> f64 {
     let x = r2 * STEPS as f64;
-    let k = (x as usize).min(STEPS - 1);
+    // Through i32, a cheaper conversion than to usize (same value here).
+    let k = (x as i32).clamp(0, STEPS as i32 - 1) as usize;
     let t = x - k as f64;
     WEIGHTS[k] + (WEIGHTS[k + 1] - WEIGHTS[k]) * t
 }
@@ -240,6 +265,16 @@ mod tests {
             let want = (-ALPHA * r2).exp() - (-ALPHA).exp();
             prop_assert!((weight(r2) - want).abs() <= 1.2e-7, "{} vs {}", weight(r2), want);
             prop_assert!(weight(r2) >= 0.0);
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn index_is_the_texel_index(x in prop::num::f64::ANY, small in -1e6f64..1e6) {
+            prop_assert_eq!(index(x), Layout::texel_index(x));
+            prop_assert_eq!(index(small), Layout::texel_index(small));
+            let k = small as i64 as f64;
+            prop_assert_eq!(index(k), Layout::texel_index(k));
         }
     }
 
