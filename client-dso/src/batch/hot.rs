@@ -321,6 +321,8 @@ mod tests {
             jitter in prop::collection::vec(-0.6f64..0.6, 1..40),
             f in 0usize..4, wu in 0usize..3, wv in 0usize..3, encoded in prop::bool::ANY,
             holes in prop::collection::vec(0usize..400, 0..3), scatter in prop::bool::ANY,
+            width in prop::sample::select(vec![1.0, 0.5, 3.0, -1.0, f64::NAN]),
+            anisotropy in prop::sample::select(vec![32.0, 1.0, 4.5, 64.0]),
         ) {
             let layout = world([WRAPS[wu], WRAPS[wv]]);
             let source = Synthetic::new(layout, hashed_texel);
@@ -339,6 +341,8 @@ mod tests {
             if encoded {
                 settings.output = Output::Encoded;
             }
+            settings.width = width;
+            settings.max_anisotropy = anisotropy;
             let texture = Texture::new(3, "t", layout);
             let cache = TileCache::new(1 << 30);
             let mut out = vec![[f32::NAN; 4]; quads.len()];
@@ -362,7 +366,7 @@ mod tests {
             prop_assert_eq!(outcome.fetched, 0);
             let mut nonfinite = 0;
             for (q, got) in quads.iter().zip(&out) {
-                let want = match footprint::footprint_for(q, texture.level0, layout.max_level(), 32.0, 1.0, filter.covers_area()) {
+                let want = match footprint::footprint_for(q, texture.level0, layout.max_level(), anisotropy, width, filter.covers_area()) {
                     Some(fp) => colour::finish(
                         filter.prepare(&fp, &texture.pyramid).eval(&texture.pyramid, &source, &mut Scratch::default()),
                         settings.output,
