@@ -99,10 +99,11 @@ fn run_with(
         Filter::Gaussian => Some(hot::GAUSSIAN),
         Filter::Box | Filter::Reference => None,
     };
-    if matches!(
+    let isotropic = matches!(
         settings.filter,
         Filter::Point | Filter::Bilinear | Filter::Trilinear
-    ) {
+    );
+    if isotropic {
         // The footprints first, side by side (see `footprint::Lanes`).
         lanes.compute(quads, texture.level0, layout.max_level(), settings.width);
     }
@@ -138,9 +139,8 @@ fn run_with(
         if general > INCOHERENT_AFTER && general * 4 > index {
             kind = None;
         }
-        let iso = kind.is_some_and(|k| k != hot::GAUSSIAN);
         let (q, out) = (&quads[index], &mut out[index]);
-        let fp = if iso && lanes.common[index] {
+        let fp = if isotropic && lanes.common[index] {
             Some(Footprint::isotropic(lanes.center[index], lanes.lod[index]))
         } else {
             footprint::footprint_for(
@@ -179,17 +179,7 @@ fn run_with(
                     }
                 }
             }
-            // Read from the tiles just made hot where it can (most lookups
-            // of an incoherent batch get here).
-            let held = hot.map(|h| h.and_then(|h| tiles.hot(h, layout)));
-            let value = match kind {
-                Some(hot::POINT) => hot::lookup::<{ hot::POINT }>(&held, fp.center, fp.lod),
-                Some(hot::BILINEAR) => hot::lookup::<{ hot::BILINEAR }>(&held, fp.center, fp.lod),
-                Some(hot::TRILINEAR) => hot::lookup::<{ hot::TRILINEAR }>(&held, fp.center, fp.lod),
-                _ => None,
-            };
-            let value = value.unwrap_or_else(|| lookup.eval(layout, &*tiles, scratch));
-            *out = colour::finish(value, settings.output);
+            *out = colour::finish(lookup.eval(layout, &*tiles, scratch), settings.output);
         } else {
             pending.push((index, lookup));
         }
@@ -217,7 +207,7 @@ fn run_with(
 
 /// Lookups of a batch through the general path after which, if they are
 /// more than a quarter of those so far, the batch stops keeping tiles hot.
-const INCOHERENT_AFTER: usize = 32;
+const INCOHERENT_AFTER: usize = 16;
 
 type Where = (u32, u64, u64);
 

@@ -147,11 +147,7 @@ fn read_bilinear(hot: &Held<'_>, level: u32, center: [f64; 2]) -> Option<[f32; 4
 /// An isotropic lookup's value (before [`colour::finish`]) when its taps lie
 /// in `hot`.
 #[inline(always)]
-pub(super) fn lookup<const KIND: u8>(
-    hot: &Held<'_>,
-    center: [f64; 2],
-    lod: f64,
-) -> Option<[f32; 4]> {
+fn lookup<const KIND: u8>(hot: &Held<'_>, center: [f64; 2], lod: f64) -> Option<[f32; 4]> {
     match KIND {
         POINT => read_point(hot, (lod + 0.5) as u32, center),
         BILINEAR => read_bilinear(hot, (lod + 0.5) as u32, center),
