@@ -277,7 +277,7 @@ mod tests {
     use crate::source::tests::{Synthetic, hashed_texel};
     use proptest::prelude::*;
     use std::sync::Arc;
-    use vtex_proto::tiling::{TileKey, WrapMode};
+    use vtex_proto::tiling::{Layout, TileKey, WrapMode};
 
     const WRAPS: [WrapMode; 3] = [WrapMode::Periodic, WrapMode::Clamp, WrapMode::Black];
 
@@ -307,6 +307,73 @@ mod tests {
             .collect()
     }
 
+    /// Runs `quads` through the batch twice (the first fetches the tiles,
+    /// the second finds them in the L1, as renderers' batches mostly do) and
+    /// checks the second's values bit for bit against each lookup alone.
+    fn same_as_alone(
+        layout: Layout,
+        settings: &Settings,
+        quads: &[Quad],
+    ) -> Result<(), TestCaseError> {
+        let source = Synthetic::new(layout, hashed_texel);
+        let filter = settings.filter;
+        let texture = Texture::new(3, "t", layout);
+        let cache = TileCache::new(1 << 30);
+        let mut out = vec![[f32::NAN; 4]; quads.len()];
+        let fetch = |keys: &[TileKey]| {
+            Ok(keys
+                .iter()
+                .map(|k| {
+                    Arc::new(Tile {
+                        key: *k,
+                        side: layout.tile_side(),
+                        texels: bytes::Bytes::copy_from_slice(
+                            source.tile(k.level, k.x, k.y).unwrap(),
+                        ),
+                    })
+                })
+                .collect())
+        };
+        batch::run(&texture, settings, quads, &mut out, &cache, fetch).unwrap();
+        let mut out = vec![[f32::NAN; 4]; quads.len()];
+        let outcome = batch::run(&texture, settings, quads, &mut out, &cache, fetch).unwrap();
+        prop_assert_eq!(outcome.fetched, 0);
+        let mut nonfinite = 0;
+        for (q, got) in quads.iter().zip(&out) {
+            let fp = footprint::footprint_for(
+                q,
+                texture.level0,
+                layout.max_level(),
+                settings.max_anisotropy,
+                settings.width,
+                filter.covers_area(),
+            );
+            let want = match fp {
+                Some(fp) => colour::finish(
+                    filter.prepare(&fp, &texture.pyramid).eval(
+                        &texture.pyramid,
+                        &source,
+                        &mut Scratch::default(),
+                    ),
+                    settings.output,
+                ),
+                None => {
+                    nonfinite += 1;
+                    [0.0; 4]
+                }
+            };
+            prop_assert_eq!(
+                got.map(f32::to_bits),
+                want.map(f32::to_bits),
+                "{:?} {:?}",
+                filter,
+                q
+            );
+        }
+        prop_assert_eq!(outcome.nonfinite, nonfinite);
+        Ok(())
+    }
+
     proptest! {
         /// Through the batch (hot tiles, blocks of footprints) every value is
         /// the one the filter gives for the lookup alone, bit for bit.
@@ -321,7 +388,6 @@ mod tests {
             anisotropy in prop::sample::select(vec![32.0, 1.0, 4.5, 64.0]),
         ) {
             let layout = world([WRAPS[wu], WRAPS[wv]]);
-            let source = Synthetic::new(layout, hashed_texel);
             let filter = [Filter::Point, Filter::Bilinear, Filter::Trilinear, Filter::Gaussian][f];
             let mut quads = grid([u, v], 10f64.powf(log_size), angle, log_stretch.exp2(), 20, &jitter);
             if scatter {
@@ -339,42 +405,22 @@ mod tests {
             }
             settings.width = width;
             settings.max_anisotropy = anisotropy;
-            let texture = Texture::new(3, "t", layout);
-            let cache = TileCache::new(1 << 30);
-            let mut out = vec![[f32::NAN; 4]; quads.len()];
-            // Twice: the first batch fetches its tiles (and filters after),
-            // the second finds them in the L1, as renderers' batches mostly do.
-            let fetch = |keys: &[TileKey]| {
-                Ok(keys
-                    .iter()
-                    .map(|k| {
-                        Arc::new(Tile {
-                            key: *k,
-                            side: layout.tile_side(),
-                            texels: bytes::Bytes::copy_from_slice(source.tile(k.level, k.x, k.y).unwrap()),
-                        })
-                    })
-                    .collect())
-            };
-            batch::run(&texture, &settings, &quads, &mut out, &cache, fetch).unwrap();
-            let mut out = vec![[f32::NAN; 4]; quads.len()];
-            let outcome = batch::run(&texture, &settings, &quads, &mut out, &cache, fetch).unwrap();
-            prop_assert_eq!(outcome.fetched, 0);
-            let mut nonfinite = 0;
-            for (q, got) in quads.iter().zip(&out) {
-                let want = match footprint::footprint_for(q, texture.level0, layout.max_level(), anisotropy, width, filter.covers_area()) {
-                    Some(fp) => colour::finish(
-                        filter.prepare(&fp, &texture.pyramid).eval(&texture.pyramid, &source, &mut Scratch::default()),
-                        settings.output,
-                    ),
-                    None => {
-                        nonfinite += 1;
-                        [0.0; 4]
-                    }
-                };
-                prop_assert_eq!(got.map(f32::to_bits), want.map(f32::to_bits), "{:?} {:?}", filter, q);
-            }
-            prop_assert_eq!(outcome.nonfinite, nonfinite);
+            same_as_alone(layout, &settings, &quads)?;
+        }
+
+        /// The same far from the texture, at the deepest level and across
+        /// it: huge and tiny footprints, centres up to 1e6 texture widths away.
+        #[test]
+        fn batch_equals_lookups_alone_far_out(
+            log_u in -12.0f64..6.0, negative in prop::bool::ANY, v in -2.0f64..3.0,
+            log_size in -14.0f64..1.0, angle in 0.0f64..std::f64::consts::TAU,
+            log_stretch in 0.0f64..6.0, f in 0usize..4, wu in 0usize..3, wv in 0usize..3,
+        ) {
+            let layout = world([WRAPS[wu], WRAPS[wv]]);
+            let filter = [Filter::Point, Filter::Bilinear, Filter::Trilinear, Filter::Gaussian][f];
+            let u = if negative { -1.0 } else { 1.0 } * 10f64.powf(log_u);
+            let quads = grid([u, v], 10f64.powf(log_size), angle, log_stretch.exp2(), 8, &[0.0]);
+            same_as_alone(layout, &Settings::new(filter), &quads)?;
         }
 
         #[test]
