@@ -27,7 +27,10 @@ pub struct Bitmap {
     pub build_time: Duration,
 }
 
-/// Rows rendered at once, to bound the memory of the finer rasterisation.
+/// Largest rasterisation drawn in one window: the whole level at once, as a
+/// texture tool would draw it (thin strokes as tiny-skia's hairlines, with
+/// no neighbouring tile to agree with). Past it, strips of `STRIP_ROWS`.
+const WHOLE_LEVEL_BYTES: u64 = 1 << 30;
 const STRIP_ROWS: u64 = 512;
 
 /// `width` × `height` texels of `svg` (with `width` = tile size × 2^k), the
@@ -69,7 +72,11 @@ pub fn bitmap(
         ));
     }
     let mut rgba = Vec::with_capacity((width * height * 4) as usize);
-    let strip = STRIP_ROWS.max(fy).min(rendered.height) / fy * fy;
+    let strip = if rendered.width * rendered.height * 4 <= WHOLE_LEVEL_BYTES {
+        rendered.height
+    } else {
+        STRIP_ROWS.max(fy).min(rendered.height) / fy * fy
+    };
     let mut y = 0;
     while y < rendered.height {
         let rows = strip.min(rendered.height - y);
