@@ -34,8 +34,6 @@ pub const DEFAULT_CACHE_BYTES: u64 = 256 << 20;
 /// Largest message accepted from the daemon: a tile of the largest tile size
 /// the contract allows, with room to spare.
 const MAX_MESSAGE_BYTES: usize = 80 << 20;
-/// Flow-control window of the connection and of each request: tens of tiles.
-const RECEIVE_WINDOW_BYTES: u32 = 16 << 20;
 
 /// How to connect.
 #[derive(Clone, Debug)]
@@ -183,11 +181,7 @@ impl Client {
         let target = Endpoint::from_shared(endpoint.clone())
             .map_err(|e| Error::InvalidArgument(format!("endpoint {endpoint:?}: {e}")))?
             .connect_timeout(deadline)
-            .tcp_nodelay(true)
-            // HTTP/2's default 64 KiB windows make a 278 KB tile wait for
-            // several window updates; a batch's tiles arrive in one go.
-            .initial_stream_window_size(RECEIVE_WINDOW_BYTES)
-            .initial_connection_window_size(RECEIVE_WINDOW_BYTES);
+            .tcp_nodelay(true);
         let started = std::time::Instant::now();
         let connected = runtime
             .block_on(async { tokio::time::timeout(deadline, target.connect()).await })
