@@ -123,10 +123,20 @@ fn l1_hits(c: &mut Criterion) {
         ("box_aniso8", Filter::Box, 8.0),
         ("gaussian_aniso8", Filter::Gaussian, 8.0),
     ];
-    for (name, filter, stretch) in cases {
+    let across = [
+        ("bilinear_across_tiles", Filter::Bilinear, 1.0),
+        ("gaussian_across_tiles", Filter::Gaussian, 1.0),
+    ];
+    for (name, filter, stretch) in cases.into_iter().chain(across) {
         // Level 6, micropolygons 1.3 texels across (trilinear blends levels
-        // 6 and 7) inside tile (3, 3) (aniso: stretched along u).
-        let quads = grid(&layout, 6, 800.5, 810.25, 1.3, stretch);
+        // 6 and 7) inside tile (3, 3) (aniso: stretched along u); or, as a
+        // fraction of a renderer's grids do, across the corner of four tiles.
+        let start = if name.ends_with("across_tiles") {
+            (757.5, 757.25)
+        } else {
+            (800.5, 810.25)
+        };
+        let quads = grid(&layout, 6, start.0, start.1, 1.3, stretch);
         let cache = filled_cache(&texture, filter, &quads);
         let mut out = vec![[0.0f32; 4]; quads.len()];
         let settings = Settings::new(filter);

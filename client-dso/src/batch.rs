@@ -107,7 +107,7 @@ fn run_with(
         // The footprints first, side by side (see `footprint::Lanes`).
         lanes.compute(quads, texture.level0, layout.max_level(), settings.width);
     }
-    let mut hot: [Option<Hot>; 2] = [None; 2];
+    let mut hot: [Option<Hot>; hot::SLOTS] = [None; hot::SLOTS];
     let mut planner = Planner::default();
     let mut nonfinite = 0;
     let mut general = 0;
@@ -170,7 +170,11 @@ fn run_with(
                         && let Some(entry) = tiles.find((level, x, y))
                     {
                         let (ox, oy) = layout.tile_origin(x, y);
-                        hot[(level & 1) as usize] = Some(Hot {
+                        let at = hot::slot(level);
+                        if hot[at].is_some_and(|h| h.entry != entry) {
+                            hot[at + 1] = hot[at];
+                        }
+                        hot[at] = Some(Hot {
                             level,
                             ox: ox - shift.0,
                             oy: oy - shift.1,

@@ -108,11 +108,24 @@ impl HotTexels<'_> {
     }
 }
 
-pub(super) type Held<'a> = [Option<HotTexels<'a>>; 2];
+/// Hot tiles, two per level parity (see [`SLOTS`]).
+pub(super) type Held<'a> = [Option<HotTexels<'a>>; SLOTS];
 
+/// Hot tiles kept: two per level parity (trilinear lookups alternate two
+/// levels), the last made hot first, since a grid across a tile border
+/// alternates between two tiles.
+pub(super) const SLOTS: usize = 4;
+
+/// The slot a tile of `level` made hot takes.
 #[inline(always)]
-fn held<'h, 'a>(hot: &'h Held<'a>, level: u32) -> Option<&'h HotTexels<'a>> {
-    hot[(level & 1) as usize]
+pub(super) fn slot(level: u32) -> usize {
+    2 * (level & 1) as usize
+}
+
+/// The hot tile of `level` in the slot `k` (0 or 1) of its parity.
+#[inline(always)]
+fn held<'h, 'a>(hot: &'h Held<'a>, level: u32, k: usize) -> Option<&'h HotTexels<'a>> {
+    hot[(slot(level) + k) % SLOTS]
         .as_ref()
         .filter(|t| t.level == level)
 }
@@ -120,7 +133,16 @@ fn held<'h, 'a>(hot: &'h Held<'a>, level: u32) -> Option<&'h HotTexels<'a>> {
 /// [`point`]'s value at `center`, read from a hot tile of `level`.
 #[inline(always)]
 fn read_point(hot: &Held<'_>, level: u32, center: [f64; 2]) -> Option<[f32; 4]> {
-    let t = held(hot, level)?;
+    // Not `or_else`: it is not inlined here, and this runs per lookup.
+    match read_point_in(hot, level, center, 0) {
+        Some(value) => Some(value),
+        None => read_point_in(hot, level, center, 1),
+    }
+}
+
+#[inline(always)]
+fn read_point_in(hot: &Held<'_>, level: u32, center: [f64; 2], k: usize) -> Option<[f32; 4]> {
+    let t = held(hot, level, k)?;
     let xy = [center[0] * t.scale[0], center[1] * t.scale[1]];
     let (at, _) = t.locate(xy, 1.0)?;
     let p = t.texels.get(at..at + 4)?;
@@ -130,7 +152,16 @@ fn read_point(hot: &Held<'_>, level: u32, center: [f64; 2]) -> Option<[f32; 4]> 
 /// [`bilinear`]'s value at `center`, read from a hot tile of `level`.
 #[inline(always)]
 fn read_bilinear(hot: &Held<'_>, level: u32, center: [f64; 2]) -> Option<[f32; 4]> {
-    let t = held(hot, level)?;
+    // Not `or_else`: it is not inlined here, and this runs per lookup.
+    match read_bilinear_in(hot, level, center, 0) {
+        Some(value) => Some(value),
+        None => read_bilinear_in(hot, level, center, 1),
+    }
+}
+
+#[inline(always)]
+fn read_bilinear_in(hot: &Held<'_>, level: u32, center: [f64; 2], k: usize) -> Option<[f32; 4]> {
+    let t = held(hot, level, k)?;
     let xy = [center[0] * t.scale[0] - 0.5, center[1] * t.scale[1] - 0.5];
     let (at, frac) = t.locate(xy, 2.0)?;
     let below = at + t.side * 4;
@@ -231,7 +262,7 @@ fn gaussian(
         };
         let e = gaussian::ellipse(&fp, layout);
         let (level, rect) = e.reads();
-        let Some(t) = held(hot, level).filter(|t| t.holds(rect)) else {
+        let Some(t) = (0..2).find_map(|k| held(hot, level, k).filter(|t| t.holds(rect))) else {
             return (done, nonfinite);
         };
         let row = |j: i64, i0: i64, i1: i64| {
