@@ -4,12 +4,11 @@
 //! batch's few tiles.
 
 use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
 use std::sync::Arc;
 
 use vtex_proto::tiling::TileKey;
 
-use crate::cache::{Tile, TileCache};
+use crate::cache::{MixHash, Tile, TileCache};
 use crate::client::Texture;
 use crate::colour;
 use crate::error::{Error, Result};
@@ -223,38 +222,11 @@ struct BatchTiles {
     last: std::cell::Cell<usize>,
     /// Positions in `entries`, kept once there are more than `LINEAR` (an
     /// incoherent batch, e.g. a ray tracer's, touches hundreds of tiles).
-    index: HashMap<Where, usize, BuildHasherDefault<MixHasher>>,
+    index: HashMap<Where, usize, MixHash>,
 }
 
 /// Entries searched linearly before the index is used.
 const LINEAR: usize = 16;
-
-/// A multiply-rotate hash of a few integers: keys are ours, not an
-/// attacker's, and SipHash would cost more than the search it saves.
-#[derive(Default)]
-struct MixHasher(u64);
-
-impl Hasher for MixHasher {
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.write_u64(b as u64);
-        }
-    }
-
-    #[inline]
-    fn write_u32(&mut self, v: u32) {
-        self.write_u64(v as u64);
-    }
-
-    #[inline]
-    fn write_u64(&mut self, v: u64) {
-        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x517C_C1B7_2722_0A95);
-    }
-
-    fn finish(&self) -> u64 {
-        self.0
-    }
-}
 
 impl BatchTiles {
     fn clear(&mut self) {

@@ -8,6 +8,7 @@
 //! (second chance) over a global byte budget.
 
 use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 
@@ -41,6 +42,37 @@ pub struct CacheStats {
     pub budget_bytes: u64,
 }
 
+/// [`MixHasher`]'s builder.
+pub type MixHash = BuildHasherDefault<MixHasher>;
+
+/// A multiply-rotate hash of a few integers, for maps keyed by tiles: the
+/// keys come from the renderer's own lookups, not from an attacker, and
+/// SipHash costs more than the rest of a lookup in such a map.
+#[derive(Debug, Default)]
+pub struct MixHasher(u64);
+
+impl Hasher for MixHasher {
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(b as u64);
+        }
+    }
+
+    #[inline]
+    fn write_u32(&mut self, v: u32) {
+        self.write_u64(v as u64);
+    }
+
+    #[inline]
+    fn write_u64(&mut self, v: u64) {
+        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x517C_C1B7_2722_0A95);
+    }
+
+    fn finish(&self) -> u64 {
+        self.0
+    }
+}
+
 #[derive(Debug)]
 pub struct TileCache {
     shards: Box<[Mutex<Shard>]>,
@@ -55,7 +87,7 @@ pub struct TileCache {
 
 #[derive(Debug, Default)]
 struct Shard {
-    index: HashMap<TileKey, usize>,
+    index: HashMap<TileKey, usize, MixHash>,
     slots: Vec<Option<Slot>>,
     free: Vec<usize>,
     hand: usize,
