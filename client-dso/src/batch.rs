@@ -15,7 +15,7 @@ use crate::error::{Error, Result};
 use crate::filter::{Filter, Prepared, Scratch, Settings};
 use crate::footprint::{self, Footprint, Lanes, Quad};
 use crate::pyramid::Pyramid;
-use crate::source::{Plan, Planner, TileSource};
+use crate::source::{self, Plan, Planner, TileSource};
 
 mod hot;
 use hot::{Hot, HotTexels};
@@ -41,6 +41,9 @@ struct Buffers {
     missing: Vec<TileKey>,
     scratch: Scratch,
     lanes: Lanes,
+    /// For the lookups of an incoherent batch: the tiles each reads (and the
+    /// byte of its first texel there), resolved ahead.
+    ahead: Vec<Ahead>,
 }
 
 thread_local! {
@@ -64,6 +67,7 @@ pub fn run(
     buffers.tiles.clear();
     buffers.pending.clear();
     buffers.missing.clear();
+    buffers.ahead.clear();
     BUFFERS.with(|b| *b.borrow_mut() = buffers);
     outcome
 }
@@ -89,9 +93,10 @@ fn run_with(
         missing,
         scratch,
         lanes,
+        ahead,
     } = buffers;
     let area = settings.filter.covers_area();
-    let mut kind = match settings.filter {
+    let kind = match settings.filter {
         Filter::Point => Some(hot::POINT),
         Filter::Bilinear => Some(hot::BILINEAR),
         Filter::Trilinear => Some(hot::TRILINEAR),
@@ -111,12 +116,33 @@ fn run_with(
     let mut nonfinite = 0;
     let mut general = 0;
     let mut index = 0;
+    let mut ahead_from: Option<usize> = None;
     while index < quads.len() {
-        // Lookups whose texels lie in tiles the last ones read skip the
-        // plan, the search and the dispatch below.
-        if let Some(kind) = kind
+        if let Some(from) = ahead_from
+            && let Some(kind) = kind
+        {
+            // An incoherent batch: each lookup reads the tiles resolved for
+            // it ahead (see `resolve_ahead`), or takes the general path.
+            let (q, resolved) = (&quads[index], &ahead[index - from]);
+            match ahead_one(kind, resolved, tiles, texture, settings, q, lanes, index) {
+                hot::Step::Value(value) => {
+                    out[index] = value;
+                    index += 1;
+                    continue;
+                }
+                hot::Step::NonFinite => {
+                    nonfinite += 1;
+                    out[index] = [0.0; 4];
+                    index += 1;
+                    continue;
+                }
+                hot::Step::Elsewhere => {}
+            }
+        } else if let Some(kind) = kind
             && hot.iter().any(Option::is_some)
         {
+            // Lookups whose texels lie in tiles the last ones read skip the
+            // plan, the search and the dispatch below.
             let held = hot.map(|h| h.and_then(|h| tiles.hot(h, layout)));
             let run = match kind {
                 hot::POINT => hot::run::<{ hot::POINT }>,
@@ -132,11 +158,18 @@ fn run_with(
             }
         }
         // An incoherent batch (a ray tracer's) rarely reads the tile the
-        // last lookup read: it takes the general path alone, which measured
-        // faster there than keeping tiles hot for it.
+        // last lookup read: the rest of it is resolved ahead.
         general += 1;
-        if general > INCOHERENT_AFTER && general * 4 > index {
-            kind = None;
+        if let Some(kind) = kind
+            && ahead_from.is_none()
+            && general > INCOHERENT_AFTER
+            && general * 4 > index
+        {
+            resolve_ahead(
+                kind, texture, settings, quads, lanes, index, tiles, cache, ahead,
+            );
+            ahead_from = Some(index);
+            continue;
         }
         let (q, out) = (&quads[index], &mut out[index]);
         let fp = if isotropic && lanes.common[index] {
@@ -209,8 +242,139 @@ fn run_with(
 }
 
 /// Lookups of a batch through the general path after which, if they are
-/// more than a quarter of those so far, the batch stops keeping tiles hot.
+/// more than a quarter of those so far, the rest are resolved ahead.
 const INCOHERENT_AFTER: usize = 16;
+
+/// A lookup's tiles resolved ahead, each with the byte of its first texel.
+type Ahead = [Option<(Hot, usize)>; 2];
+
+/// The lookup at `index` read from the tiles `resolved` for it ahead.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn ahead_one(
+    kind: u8,
+    resolved: &Ahead,
+    tiles: &BatchTiles,
+    texture: &Texture,
+    settings: &Settings,
+    quad: &Quad,
+    lanes: &Lanes,
+    index: usize,
+) -> hot::Step {
+    let layout = &texture.pyramid;
+    let mut held: hot::Held<'_> = [None; hot::SLOTS];
+    for (h, _) in resolved.iter().flatten() {
+        held[hot::slot(h.level)] = tiles.hot(*h, layout);
+    }
+    if held.iter().all(Option::is_none) {
+        return hot::Step::Elsewhere;
+    }
+    let one = match kind {
+        hot::POINT => hot::one::<{ hot::POINT }>,
+        hot::BILINEAR => hot::one::<{ hot::BILINEAR }>,
+        hot::TRILINEAR => hot::one::<{ hot::TRILINEAR }>,
+        _ => hot::one::<{ hot::GAUSSIAN }>,
+    };
+    one(&held, texture, settings, quad, lanes, index)
+}
+
+/// Resolves the tiles of every lookup from `from` on into `ahead`, in two
+/// passes: the first finds each lookup's tiles in the batch or the L1 (whose
+/// locks and reference counts are locked instructions, which wait for every
+/// load before them), the second prefetches the texels they will read, so
+/// that those loads overlap instead of each waiting for the last. A lookup
+/// whose texels no tile at hand holds whole gets `[None; 2]` and takes the
+/// general path.
+#[allow(clippy::too_many_arguments)]
+fn resolve_ahead(
+    kind: u8,
+    texture: &Texture,
+    settings: &Settings,
+    quads: &[Quad],
+    lanes: &Lanes,
+    from: usize,
+    tiles: &mut BatchTiles,
+    cache: &TileCache,
+    ahead: &mut Vec<Ahead>,
+) {
+    let layout = &texture.pyramid;
+    let side = layout.tile_side() as i64;
+    ahead.clear();
+    for (index, quad) in quads.iter().enumerate().skip(from) {
+        let mut found: Ahead = [None; 2];
+        if let Some(reads) = hot::reads(kind, texture, settings, quad, lanes, index) {
+            for (slot, (level, rect)) in found.iter_mut().zip(reads.into_iter().flatten()) {
+                let Some(hot) = tile_at_hand(layout, level, rect, texture.id, tiles, cache) else {
+                    found = [None; 2];
+                    break;
+                };
+                let first = ((rect.y0 - hot.oy) * side + (rect.x0 - hot.ox)) as usize * 4;
+                *slot = Some((hot, first));
+            }
+        }
+        ahead.push(found);
+    }
+    let row = side as usize * 4;
+    for (hot, first) in ahead.iter().flatten().flatten() {
+        if let Some(Some(tile)) = tiles.entries.get(hot.entry).map(|e| e.1.as_ref()) {
+            // A prefetch, not a load: it does not hold the pass up, and it
+            // never faults wherever it points.
+            prefetch_index::prefetch_index(&tile.texels[..], *first);
+            prefetch_index::prefetch_index(&tile.texels[..], *first + row);
+        }
+    }
+}
+
+/// A tile holding all of `rect` (of `level`) that the batch or the L1 has:
+/// the planned one, else a neighbour whose gutter holds it too (an earlier
+/// batch may have fetched either for these texels: the planner remembers
+/// the last tile it planned onto). `None` leaves the lookup to the general
+/// path, which alone decides what to fetch.
+fn tile_at_hand(
+    layout: &Pyramid,
+    level: u32,
+    rect: vtex_proto::tiling::TexelRect,
+    texture: u64,
+    tiles: &mut BatchTiles,
+    cache: &TileCache,
+) -> Option<Hot> {
+    let Plan::One { x, y, shift } = source::plan(layout, level, rect) else {
+        return None;
+    };
+    let side = layout.tile_side() as i64;
+    let (tiles_x, tiles_y) = layout.level_tiles(level);
+    NEIGHBOURS.iter().find_map(|&(dx, dy)| {
+        let (x, y) = (x.checked_add_signed(dx)?, y.checked_add_signed(dy)?);
+        let (ox, oy) = layout.tile_origin(x, y);
+        let (ox, oy) = (ox - shift.0, oy - shift.1);
+        let holds = x < tiles_x
+            && y < tiles_y
+            && rect.x0 >= ox
+            && rect.y0 >= oy
+            && rect.x1 <= ox + side
+            && rect.y1 <= oy + side;
+        let entry = holds.then(|| tiles.present((level, x, y), texture, cache))??;
+        Some(Hot {
+            level,
+            ox,
+            oy,
+            entry,
+        })
+    })
+}
+
+/// The planned tile, then its neighbours.
+const NEIGHBOURS: [(i64, i64); 9] = [
+    (0, 0),
+    (-1, 0),
+    (1, 0),
+    (0, -1),
+    (0, 1),
+    (-1, -1),
+    (1, -1),
+    (-1, 1),
+    (1, 1),
+];
 
 type Where = (u32, u64, u64);
 
@@ -295,6 +459,26 @@ impl BatchTiles {
         let present = tile.is_some();
         self.push(want, tile);
         present
+    }
+
+    /// The entry of the tile when the batch or the L1 has it. Unlike
+    /// [`BatchTiles::resolve`] an absence is neither remembered nor counted
+    /// as a miss: the lookup then takes the general path, which alone
+    /// decides what to fetch.
+    #[inline]
+    fn present(&mut self, want: Where, texture: u64, cache: &TileCache) -> Option<usize> {
+        if let Some(at) = self.find(want) {
+            return self.entries[at].1.is_some().then_some(at);
+        }
+        let key = TileKey {
+            texture,
+            level: want.0,
+            x: want.1,
+            y: want.2,
+        };
+        let tile = cache.get_present(&key)?;
+        self.push(want, Some(tile));
+        Some(self.entries.len() - 1)
     }
 
     /// The texels of a hot tile (one the batch holds whole).

@@ -114,6 +114,16 @@ impl TileCache {
     }
 
     pub fn get(&self, key: &TileKey) -> Option<Arc<Tile>> {
+        let found = self.get_present(key);
+        if found.is_none() {
+            self.misses.fetch_add(1, Ordering::Relaxed);
+        }
+        found
+    }
+
+    /// [`TileCache::get`] for a caller that takes another way when the tile
+    /// is absent (nothing is fetched for it): an absence is not a miss.
+    pub fn get_present(&self, key: &TileKey) -> Option<Arc<Tile>> {
         let mut shard = self.shard(key);
         let found = match shard.index.get(key).copied() {
             Some(at) => shard.slots[at].as_mut().map(|slot| {
@@ -123,12 +133,9 @@ impl TileCache {
             None => None,
         };
         drop(shard);
-        let counter = if found.is_some() {
-            &self.hits
-        } else {
-            &self.misses
-        };
-        counter.fetch_add(1, Ordering::Relaxed);
+        if found.is_some() {
+            self.hits.fetch_add(1, Ordering::Relaxed);
+        }
         found
     }
 

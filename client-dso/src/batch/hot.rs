@@ -10,7 +10,7 @@ use crate::client::Texture;
 use crate::colour::{self, Output, decode};
 use crate::filter::{self, Settings, bilinear, gaussian};
 use crate::footprint::{self, Lanes, Quad};
-use vtex_proto::tiling::TexelRect;
+use vtex_proto::tiling::{Layout, TexelRect};
 
 pub(super) const POINT: u8 = 0;
 pub(super) const BILINEAR: u8 = 1;
@@ -194,6 +194,75 @@ fn lookup<const KIND: u8>(hot: &Held<'_>, center: [f64; 2], lod: f64) -> Option<
     }
 }
 
+/// The texel rectangles (with their levels) a lookup of `KIND` reads, the
+/// same the hot path checks, so that tiles holding them can be made hot
+/// ahead of it; `None` for a lookup with a non-finite corner.
+pub(super) fn reads(
+    kind: u8,
+    texture: &Texture,
+    settings: &Settings,
+    quad: &Quad,
+    lanes: &Lanes,
+    index: usize,
+) -> Option<[Option<(u32, TexelRect)>; 2]> {
+    let layout = &texture.pyramid;
+    if kind == GAUSSIAN {
+        let fp = footprint::footprint_for(
+            quad,
+            texture.level0,
+            layout.max_level(),
+            settings.max_anisotropy,
+            settings.width,
+            true,
+        )?;
+        return Some([Some(gaussian::ellipse(&fp, layout).reads()), None]);
+    }
+    let (center, lod) = if lanes.common[index] {
+        (lanes.center[index], lanes.lod[index])
+    } else {
+        footprint::center_and_lod(quad, texture.level0, layout.max_level(), settings.width)?
+    };
+    // Texels `[i, i + n)` along each axis from `floor(xy)`, as `locate` reads.
+    let rect = |level: u32, offset: f64, n: i64| {
+        let s = layout.scale(level);
+        let (i, j) = (
+            Layout::texel_index(center[0] * s[0] - offset),
+            Layout::texel_index(center[1] * s[1] - offset),
+        );
+        Some((
+            level,
+            TexelRect {
+                x0: i,
+                y0: j,
+                x1: i.saturating_add(n),
+                y1: j.saturating_add(n),
+            },
+        ))
+    };
+    Some(match kind {
+        POINT => [rect((lod + 0.5) as u32, 0.0, 1), None],
+        BILINEAR => [rect((lod + 0.5) as u32, 0.5, 2), None],
+        _ => {
+            let (coarse, fine, weight) = footprint::level_pair(lod);
+            let fine = if weight > 0.0 {
+                rect(fine, 0.5, 2)
+            } else {
+                None
+            };
+            [rect(coarse, 0.5, 2), fine]
+        }
+    })
+}
+
+/// What the hot tiles make of one lookup.
+pub(super) enum Step {
+    Value([f32; 4]),
+    /// A corner is not finite: the value is (0, 0, 0, 0).
+    NonFinite,
+    /// Its texels are not in the hot tiles.
+    Elsewhere,
+}
+
 /// Filters lookups from the start of `quads` while their texels lie in
 /// `hot`; returns how many it did and how many of those had a non-finite
 /// corner.
@@ -207,11 +276,27 @@ pub(super) fn run<const KIND: u8>(
     from: usize,
 ) -> (usize, usize) {
     let (quads, out) = (&quads[from..], &mut out[from..]);
-    if KIND == GAUSSIAN {
-        return gaussian(hot, texture, settings, quads, out);
-    }
-    let max_level = texture.pyramid.max_level();
     let mut nonfinite = 0;
+    let mut record = |done: usize, step: Step, out: &mut [f32; 4]| match step {
+        Step::Value(value) => {
+            *out = value;
+            None
+        }
+        Step::NonFinite => {
+            nonfinite += 1;
+            *out = [0.0; 4];
+            None
+        }
+        Step::Elsewhere => Some(done),
+    };
+    if KIND == GAUSSIAN {
+        for (done, (q, out)) in quads.iter().zip(out.iter_mut()).enumerate() {
+            if let Some(done) = record(done, gaussian(hot, texture, settings, q), out) {
+                return (done, nonfinite);
+            }
+        }
+        return (quads.len(), nonfinite);
+    }
     let lanes = lanes.center[from..]
         .iter()
         .zip(&lanes.lod[from..])
@@ -219,62 +304,85 @@ pub(super) fn run<const KIND: u8>(
     for (done, ((q, out), ((&center, &lod), &common))) in
         quads.iter().zip(out.iter_mut()).zip(lanes).enumerate()
     {
-        let (center, lod) = if common {
-            (center, lod)
-        } else if let Some(found) =
-            footprint::center_and_lod(q, texture.level0, max_level, settings.width)
-        {
-            found
-        } else {
-            nonfinite += 1;
-            *out = [0.0; 4];
-            continue;
-        };
-        let Some(value) = lookup::<KIND>(hot, center, lod) else {
+        let step = isotropic::<KIND>(hot, texture, settings, q, (center, lod, common));
+        if let Some(done) = record(done, step, out) {
             return (done, nonfinite);
-        };
-        *out = finish(value, settings.output);
+        }
     }
     (quads.len(), nonfinite)
 }
 
-fn gaussian(
+/// [`run`] for the one lookup at `index`.
+#[inline]
+pub(super) fn one<const KIND: u8>(
     hot: &Held<'_>,
     texture: &Texture,
     settings: &Settings,
-    quads: &[Quad],
-    out: &mut [[f32; 4]],
-) -> (usize, usize) {
-    let layout = &texture.pyramid;
-    let mut nonfinite = 0;
-    for (done, (q, out)) in quads.iter().zip(out.iter_mut()).enumerate() {
-        let Some(fp) = footprint::footprint_for(
-            q,
-            texture.level0,
-            layout.max_level(),
-            settings.max_anisotropy,
-            settings.width,
-            true,
-        ) else {
-            nonfinite += 1;
-            *out = [0.0; 4];
-            continue;
-        };
-        let e = gaussian::ellipse(&fp, layout);
-        let (level, rect) = e.reads();
-        let Some(t) = (0..2).find_map(|k| held(hot, level, k).filter(|t| t.holds(rect))) else {
-            return (done, nonfinite);
-        };
-        let row = |j: i64, i0: i64, i1: i64| {
-            // Inside the tile: `holds` said so for the whole rectangle.
-            let at = ((j - t.oy) as usize * t.side + (i0 - t.ox) as usize) * 4;
-            let end = at + (i1 - i0) as usize * 4;
-            let pixels = t.texels.get(at..end).unwrap_or(&[]);
-            pixels.chunks_exact(4).map(|p| [p[0], p[1], p[2], p[3]])
-        };
-        *out = finish(e.weigh(row, |i, j| t.texel(i, j)), settings.output);
+    quad: &Quad,
+    lanes: &Lanes,
+    index: usize,
+) -> Step {
+    if KIND == GAUSSIAN {
+        return gaussian(hot, texture, settings, quad);
     }
-    (quads.len(), nonfinite)
+    let lane = (lanes.center[index], lanes.lod[index], lanes.common[index]);
+    isotropic::<KIND>(hot, texture, settings, quad, lane)
+}
+
+/// A point, bilinear or trilinear lookup, given its lane of
+/// [`Lanes`] (centre, lod, and whether those hold).
+#[inline(always)]
+fn isotropic<const KIND: u8>(
+    hot: &Held<'_>,
+    texture: &Texture,
+    settings: &Settings,
+    q: &Quad,
+    (center, lod, common): ([f64; 2], f64, bool),
+) -> Step {
+    let (center, lod) = if common {
+        (center, lod)
+    } else if let Some(found) = footprint::center_and_lod(
+        q,
+        texture.level0,
+        texture.pyramid.max_level(),
+        settings.width,
+    ) {
+        found
+    } else {
+        return Step::NonFinite;
+    };
+    match lookup::<KIND>(hot, center, lod) {
+        Some(value) => Step::Value(finish(value, settings.output)),
+        None => Step::Elsewhere,
+    }
+}
+
+#[inline(always)]
+fn gaussian(hot: &Held<'_>, texture: &Texture, settings: &Settings, q: &Quad) -> Step {
+    let layout = &texture.pyramid;
+    let Some(fp) = footprint::footprint_for(
+        q,
+        texture.level0,
+        layout.max_level(),
+        settings.max_anisotropy,
+        settings.width,
+        true,
+    ) else {
+        return Step::NonFinite;
+    };
+    let e = gaussian::ellipse(&fp, layout);
+    let (level, rect) = e.reads();
+    let Some(t) = (0..2).find_map(|k| held(hot, level, k).filter(|t| t.holds(rect))) else {
+        return Step::Elsewhere;
+    };
+    let row = |j: i64, i0: i64, i1: i64| {
+        // Inside the tile: `holds` said so for the whole rectangle.
+        let at = ((j - t.oy) as usize * t.side + (i0 - t.ox) as usize) * 4;
+        let end = at + (i1 - i0) as usize * 4;
+        let pixels = t.texels.get(at..end).unwrap_or(&[]);
+        pixels.chunks_exact(4).map(|p| [p[0], p[1], p[2], p[3]])
+    };
+    Step::Value(finish(e.weigh(row, |i, j| t.texel(i, j)), settings.output))
 }
 
 #[inline(always)]
