@@ -63,8 +63,9 @@ pub fn run(
     // Taken, not borrowed: a fetch that re-enters on this thread (or a
     // panic) costs fresh buffers, never a double borrow.
     let mut buffers = BUFFERS.with(|b| std::mem::take(&mut *b.borrow_mut()));
+    buffers.tiles.begin(cache, texture.id);
     let outcome = run_with(&mut buffers, texture, settings, quads, out, cache, fetch);
-    buffers.tiles.clear();
+    buffers.tiles.end(cache, outcome.is_ok());
     buffers.pending.clear();
     buffers.missing.clear();
     buffers.ahead.clear();
@@ -235,7 +236,7 @@ fn run_with(
         }
     }
     Ok(Outcome {
-        tiles: tiles.len(),
+        tiles: tiles.used_this_batch(),
         fetched,
         nonfinite,
     })
@@ -380,9 +381,28 @@ type Where = (u32, u64, u64);
 
 /// The tiles one batch has resolved (present, or known missing from the L1),
 /// with the last one found first: neighbouring lookups share tiles.
+///
+/// Kept for the thread's next batch on the same texture and cache while the
+/// cache evicts nothing (so every tile kept is still in it): a tile is then
+/// taken from the L1 — a lock and a reference count, locked instructions —
+/// once per thread rather than once per batch. A tile the L1 evicts is held
+/// no longer than the thread's next batch, and counts against the L1's
+/// budget until then.
 #[derive(Default)]
 struct BatchTiles {
     entries: Vec<(Where, Option<Arc<Tile>>)>,
+    /// Per entry, the batch that last used it.
+    seen: Vec<u32>,
+    /// This batch, counted per thread.
+    batch: u32,
+    /// The cache, texture and eviction count the entries were resolved for.
+    kept_for: Option<(u64, u64, u64)>,
+    /// Entries from an earlier batch this one used: hits on the L1.
+    reused: u64,
+    /// Entries this batch used.
+    used: usize,
+    /// Whether an entry records a miss.
+    missed: bool,
     last: std::cell::Cell<usize>,
     /// Positions in `entries`, kept once there are more than `LINEAR` (an
     /// incoherent batch, e.g. a ray tracer's, touches hundreds of tiles).
@@ -392,15 +412,61 @@ struct BatchTiles {
 /// Entries searched linearly before the index is used.
 const LINEAR: usize = 16;
 
+/// Entries kept between batches at most.
+const KEEP_AT_MOST: usize = 4096;
+
 impl BatchTiles {
     fn clear(&mut self) {
         self.entries.clear();
+        self.seen.clear();
         self.index.clear();
         self.last.set(0);
+        self.kept_for = None;
+        self.missed = false;
+    }
+
+    /// Starts a batch: the entries of the last are kept when they were
+    /// resolved for this cache and texture and the cache has evicted nothing
+    /// since.
+    fn begin(&mut self, cache: &TileCache, texture: u64) {
+        let now = (cache.id(), texture, cache.evictions());
+        if self.kept_for != Some(now) || self.entries.len() > KEEP_AT_MOST {
+            self.clear();
+            self.kept_for = Some(now);
+        }
+        self.batch = self.batch.wrapping_add(1);
+        self.reused = 0;
+        self.used = 0;
+    }
+
+    /// Ends a batch: its hits on kept tiles are counted, and entries are
+    /// kept only when every one holds its tile (a failed batch may leave
+    /// misses behind).
+    fn end(&mut self, cache: &TileCache, ok: bool) {
+        cache.count_hits(self.reused);
+        if !ok || (self.missed && self.entries.iter().any(|e| e.1.is_none())) {
+            self.clear();
+        }
+    }
+
+    /// Notes that the batch uses entry `at` (a hit when an earlier one
+    /// resolved it).
+    #[inline]
+    fn used(&mut self, at: usize) {
+        if let Some(seen) = self.seen.get_mut(at)
+            && *seen != self.batch
+        {
+            *seen = self.batch;
+            self.reused += 1;
+            self.used += 1;
+        }
     }
 
     fn push(&mut self, want: Where, tile: Option<Arc<Tile>>) {
+        self.missed |= tile.is_none();
         self.entries.push((want, tile));
+        self.seen.push(self.batch);
+        self.used += 1;
         let at = self.entries.len() - 1;
         if self.entries.len() > LINEAR {
             if self.index.is_empty() {
@@ -414,8 +480,8 @@ impl BatchTiles {
         self.last.set(at);
     }
 
-    fn len(&self) -> usize {
-        self.entries.len()
+    fn used_this_batch(&self) -> usize {
+        self.used
     }
 
     #[inline]
@@ -444,6 +510,7 @@ impl BatchTiles {
         missing: &mut Vec<TileKey>,
     ) -> bool {
         if let Some(at) = self.find(want) {
+            self.used(at);
             return self.entries[at].1.is_some();
         }
         let key = TileKey {
@@ -468,6 +535,7 @@ impl BatchTiles {
     #[inline]
     fn present(&mut self, want: Where, texture: u64, cache: &TileCache) -> Option<usize> {
         if let Some(at) = self.find(want) {
+            self.used(at);
             return self.entries[at].1.is_some().then_some(at);
         }
         let key = TileKey {

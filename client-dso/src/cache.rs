@@ -75,7 +75,14 @@ impl Hasher for MixHasher {
 
 #[derive(Debug)]
 pub struct TileCache {
+    /// Unique among the caches of the process (see [`TileCache::id`]).
+    id: u64,
     shards: Box<[Mutex<Shard>]>,
+    /// Evicted tiles something still held when they were evicted (a batch
+    /// in flight, a thread's kept tiles): their bytes stay counted as
+    /// resident until they are let go, so that what is held counts against
+    /// the budget.
+    held: Mutex<Vec<Arc<Tile>>>,
     budget: usize,
     resident: AtomicUsize,
     tiles: AtomicUsize,
@@ -101,8 +108,11 @@ struct Slot {
 
 impl TileCache {
     pub fn new(budget_bytes: u64) -> Self {
+        static IDS: AtomicU64 = AtomicU64::new(0);
         TileCache {
+            id: IDS.fetch_add(1, Ordering::Relaxed),
             shards: (0..SHARDS).map(|_| Mutex::default()).collect(),
+            held: Mutex::default(),
             budget: usize::try_from(budget_bytes).unwrap_or(usize::MAX),
             resident: AtomicUsize::new(0),
             tiles: AtomicUsize::new(0),
@@ -110,6 +120,26 @@ impl TileCache {
             misses: AtomicU64::new(0),
             inserts: AtomicU64::new(0),
             evictions: AtomicU64::new(0),
+        }
+    }
+
+    /// This cache, among the caches of the process: tiles held for it
+    /// elsewhere are told apart by it.
+    pub fn id(&self) -> u64 {
+        self.id
+    }
+
+    /// Tiles evicted so far: while it stays the same, every tile taken from
+    /// the cache since is still in it.
+    pub fn evictions(&self) -> u64 {
+        self.evictions.load(Ordering::Relaxed)
+    }
+
+    /// Counts hits on tiles a caller took from the cache earlier and still
+    /// holds (see [`TileCache::evictions`]).
+    pub fn count_hits(&self, hits: u64) {
+        if hits > 0 {
+            self.hits.fetch_add(hits, Ordering::Relaxed);
         }
     }
 
@@ -168,6 +198,7 @@ impl TileCache {
             self.tiles.fetch_add(1, Ordering::Relaxed);
             self.inserts.fetch_add(1, Ordering::Relaxed);
         }
+        self.release_let_go();
         // Sweep the shards round-robin, one lock at a time: the first round
         // clears reference bits, the second evicts what was not used since.
         for k in 1..=2 * SHARDS {
@@ -195,12 +226,32 @@ impl TileCache {
             if let Some(slot) = shard.slots[at].take() {
                 shard.index.remove(&slot.tile.key);
                 shard.free.push(at);
-                self.resident
-                    .fetch_sub(slot.tile.bytes(), Ordering::Relaxed);
-                self.tiles.fetch_sub(1, Ordering::Relaxed);
                 self.evictions.fetch_add(1, Ordering::Relaxed);
+                if Arc::strong_count(&slot.tile) > 1 {
+                    // Out of the index, so nothing takes a new reference;
+                    // counted until the holders let it go.
+                    lock_held(&self.held).push(slot.tile);
+                } else {
+                    self.uncount(&slot.tile);
+                }
             }
         }
+    }
+
+    /// Stops counting the evicted tiles nothing holds any more.
+    fn release_let_go(&self) {
+        lock_held(&self.held).retain(|tile| {
+            let held = Arc::strong_count(tile) > 1;
+            if !held {
+                self.uncount(tile);
+            }
+            held
+        });
+    }
+
+    fn uncount(&self, tile: &Tile) {
+        self.resident.fetch_sub(tile.bytes(), Ordering::Relaxed);
+        self.tiles.fetch_sub(1, Ordering::Relaxed);
     }
 
     pub fn stats(&self) -> CacheStats {
@@ -223,6 +274,10 @@ impl TileCache {
 /// A panic elsewhere cannot leave a shard inconsistent (every update is a
 /// few field writes), so a poisoned lock is still usable.
 fn lock(m: &Mutex<Shard>) -> MutexGuard<'_, Shard> {
+    m.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+fn lock_held(m: &Mutex<Vec<Arc<Tile>>>) -> MutexGuard<'_, Vec<Arc<Tile>>> {
     m.lock().unwrap_or_else(PoisonError::into_inner)
 }
 
@@ -284,6 +339,29 @@ mod tests {
         assert_eq!(s.inserts, 100);
         assert_eq!(s.evictions, 100 - s.resident_tiles);
         assert!(s.resident_tiles >= 5, "{s:?}");
+    }
+
+    #[test]
+    fn an_evicted_tile_still_held_counts_until_let_go() {
+        let per = tile(0, 10_000).bytes();
+        let cache = TileCache::new((per * 4) as u64);
+        let held = tile(0, 10_000);
+        cache.insert(Arc::clone(&held));
+        for x in 1..20 {
+            cache.insert(tile(x, 10_000));
+        }
+        assert!(cache.get(&held.key).is_none(), "evicted");
+        let s = cache.stats();
+        assert!(s.resident_bytes >= per as u64, "{s:?}");
+        assert_eq!(Arc::strong_count(&held), 2, "the cache keeps it counted");
+        let weak = Arc::downgrade(&held);
+        drop(held);
+        cache.insert(tile(100, 10_000));
+        assert!(
+            weak.upgrade().is_none(),
+            "let go once nothing else holds it"
+        );
+        assert!(cache.stats().resident_bytes <= (per * 4) as u64);
     }
 
     #[test]

@@ -513,6 +513,75 @@ mod tests {
         Ok(())
     }
 
+    /// A thread keeps the tiles of its last batch for the next on the same
+    /// texture (hits, not L1 look-ups), and lets them go once the L1 has
+    /// evicted anything.
+    #[test]
+    fn kept_tiles_are_hits_and_are_let_go_after_an_eviction() {
+        let layout = world([WrapMode::Periodic, WrapMode::Clamp]);
+        let texture = Texture::new(3, "t", layout);
+        let source = Synthetic::new(layout, hashed_texel);
+        let cache = TileCache::new((layout.tile_bytes() * 64) as u64);
+        let fetched = std::cell::RefCell::new(Vec::new());
+        let fetch = |keys: &[TileKey]| {
+            fetched.borrow_mut().extend_from_slice(keys);
+            Ok(keys
+                .iter()
+                .map(|k| {
+                    Arc::new(Tile {
+                        key: *k,
+                        side: layout.tile_side(),
+                        texels: bytes::Bytes::copy_from_slice(
+                            source.tile(k.level, k.x, k.y).unwrap(),
+                        ),
+                    })
+                })
+                .collect())
+        };
+        let settings = Settings::new(Filter::Bilinear);
+        let quads = grid([0.3, 0.4], 2e-3, 0.3, 1.0, 8, &[0.0]);
+        let mut out = vec![[0.0f32; 4]; quads.len()];
+        let first = batch::run(&texture, &settings, &quads, &mut out, &cache, fetch).unwrap();
+        assert!(first.fetched > 0);
+        let before = cache.stats();
+        let second = batch::run(&texture, &settings, &quads, &mut out, &cache, fetch).unwrap();
+        let after = cache.stats();
+        assert_eq!((second.fetched, second.tiles), (0, first.tiles));
+        assert_eq!(
+            after.hits - before.hits,
+            second.tiles as u64,
+            "each kept tile is a hit"
+        );
+        assert_eq!(after.misses, before.misses);
+
+        let key = fetched.borrow()[0];
+        let weak = Arc::downgrade(&cache.get(&key).unwrap());
+        let other = |x: u64| {
+            Arc::new(Tile {
+                key: TileKey {
+                    texture: 99,
+                    level: 0,
+                    x,
+                    y: 0,
+                },
+                side: layout.tile_side(),
+                texels: vec![0u8; layout.tile_bytes()].into(),
+            })
+        };
+        for x in 0..200 {
+            cache.insert(other(x));
+        }
+        assert!(cache.get(&key).is_none(), "evicted from the L1");
+        assert!(weak.upgrade().is_some(), "still held by the thread");
+        // The thread's next batch lets go of what it kept; the L1 stops
+        // counting it at its next insert.
+        let elsewhere = grid([0.7, 0.6], 2e-3, 0.0, 1.0, 2, &[0.0]);
+        let mut out = vec![[0.0f32; 4]; elsewhere.len()];
+        batch::run(&texture, &settings, &elsewhere, &mut out, &cache, fetch).unwrap();
+        cache.insert(other(1000));
+        assert!(weak.upgrade().is_none(), "let go");
+    }
+
     proptest! {
         /// Through the batch (hot tiles, blocks of footprints) every value is
         /// the one the filter gives for the lookup alone, bit for bit.
