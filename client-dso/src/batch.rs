@@ -97,7 +97,7 @@ fn run_with(
         ahead,
     } = buffers;
     let area = settings.filter.covers_area();
-    let kind = match settings.filter {
+    let mut kind = match settings.filter {
         Filter::Point => Some(hot::POINT),
         Filter::Bilinear => Some(hot::BILINEAR),
         Filter::Trilinear => Some(hot::TRILINEAR),
@@ -161,11 +161,18 @@ fn run_with(
         // An incoherent batch (a ray tracer's) rarely reads the tile the
         // last lookup read: the rest of it is resolved ahead.
         general += 1;
-        if let Some(kind) = kind
+        if let Some(k) = kind
             && ahead_from.is_none()
             && general > INCOHERENT_AFTER
             && general * 4 > index
         {
+            if k == hot::GAUSSIAN {
+                // Its footprint costs more than finding its tile: resolved
+                // ahead it would be made twice. The general path alone.
+                kind = None;
+                continue;
+            }
+            let kind = k;
             resolve_ahead(
                 kind, texture, settings, quads, lanes, index, tiles, cache, ahead,
             );
