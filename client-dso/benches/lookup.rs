@@ -147,7 +147,7 @@ fn l1_hits(c: &mut Criterion) {
     group.finish();
 }
 
-/// Random bilinear lookups over ~360 MB of L1 tiles (1,280 tiles of level 6),
+/// Random bilinear (and gaussian) lookups over ~360 MB of L1 tiles (1,280 tiles of level 6),
 /// 64 different batches of 256 taken in turn.
 fn l1_hits_incoherent(c: &mut Criterion) {
     let layout = world_layout();
@@ -181,18 +181,23 @@ fn l1_hits_incoherent(c: &mut Criterion) {
         })
         .collect();
     let all: Vec<Quad> = batches.iter().flatten().copied().collect();
-    let cache = filled_cache(&texture, Filter::Bilinear, &all);
-    let mut out = vec![[0.0f32; 4]; 256];
-    let settings = Settings::new(Filter::Bilinear);
     let mut group = c.benchmark_group("l1_hit_incoherent_batch_of_256");
     group.throughput(Throughput::Elements(256));
-    let mut next = 0;
-    group.bench_function("bilinear_over_360MB", |b| {
-        b.iter(|| {
-            next = (next + 1) % batches.len();
-            run_batch(&texture, &settings, &batches[next], &mut out, &cache)
-        })
-    });
+    for (name, filter) in [
+        ("bilinear_over_360MB", Filter::Bilinear),
+        ("gaussian_over_360MB", Filter::Gaussian),
+    ] {
+        let cache = filled_cache(&texture, filter, &all);
+        let mut out = vec![[0.0f32; 4]; 256];
+        let settings = Settings::new(filter);
+        let mut next = 0;
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                next = (next + 1) % batches.len();
+                run_batch(&texture, &settings, &batches[next], &mut out, &cache)
+            })
+        });
+    }
     group.finish();
 }
 
