@@ -6,7 +6,7 @@
 use std::collections::HashMap;
 use std::sync::Arc;
 
-use vtex_proto::tiling::TileKey;
+use vtex_proto::tiling::{TileKey, WrapMode};
 
 use crate::cache::{MixHash, Tile, TileCache};
 use crate::client::Texture;
@@ -350,39 +350,63 @@ fn tile_at_hand(
         return None;
     };
     let side = layout.tile_side() as i64;
-    let (tiles_x, tiles_y) = layout.level_tiles(level);
-    NEIGHBOURS.iter().find_map(|&(dx, dy)| {
-        let (x, y) = (x.checked_add_signed(dx)?, y.checked_add_signed(dy)?);
+    // The planned tile first: it holds the rectangle.
+    if let Some(entry) = tiles.present((level, x, y), texture, cache) {
         let (ox, oy) = layout.tile_origin(x, y);
-        let (ox, oy) = (ox - shift.0, oy - shift.1);
-        let holds = x < tiles_x
-            && y < tiles_y
-            && rect.x0 >= ox
-            && rect.y0 >= oy
-            && rect.x1 <= ox + side
-            && rect.y1 <= oy + side;
-        let entry = holds.then(|| tiles.present((level, x, y), texture, cache))??;
-        Some(Hot {
+        return Some(Hot {
             level,
-            ox,
-            oy,
+            ox: ox - shift.0,
+            oy: oy - shift.1,
             entry,
-        })
-    })
+        });
+    }
+    let (tiles_x, tiles_y) = layout.level_tiles(level);
+    let size = layout.level_size(level);
+    let [wrap_u, wrap_v] = layout.wrap();
+    let along_x = neighbours(x, shift.0, tiles_x, size.width, wrap_u);
+    let along_y = neighbours(y, shift.1, tiles_y, size.height, wrap_v);
+    for (x, sx) in along_x.into_iter().flatten() {
+        for (y, sy) in along_y.into_iter().flatten() {
+            let (ox, oy) = layout.tile_origin(x, y);
+            let (ox, oy) = (ox - sx, oy - sy);
+            let holds =
+                rect.x0 >= ox && rect.y0 >= oy && rect.x1 <= ox + side && rect.y1 <= oy + side;
+            if holds && let Some(entry) = tiles.present((level, x, y), texture, cache) {
+                return Some(Hot {
+                    level,
+                    ox,
+                    oy,
+                    entry,
+                });
+            }
+        }
+    }
+    None
 }
 
-/// The planned tile, then its neighbours.
-const NEIGHBOURS: [(i64, i64); 9] = [
-    (0, 0),
-    (-1, 0),
-    (1, 0),
-    (0, -1),
-    (0, 1),
-    (-1, -1),
-    (1, -1),
-    (-1, 1),
-    (1, 1),
-];
+/// Along one axis of `n` texels in `tiles` tiles: the planned tile `x` (with
+/// its shift), then the tiles either side, across the seam of a periodic
+/// axis (one period over).
+fn neighbours(x: u64, shift: i64, tiles: u64, n: u64, wrap: WrapMode) -> [Option<(u64, i64)>; 3] {
+    let step = |d: i64| {
+        let to = x as i64 + d;
+        if (0..tiles as i64).contains(&to) {
+            Some((to as u64, shift))
+        } else if wrap == WrapMode::Periodic {
+            // Below the first tile is the last, one period down; above the
+            // last, the first, one period up.
+            let n = i64::try_from(n).ok()?;
+            if to < 0 {
+                Some((tiles - 1, shift.checked_add(n)?))
+            } else {
+                Some((0, shift.checked_sub(n)?))
+            }
+        } else {
+            None
+        }
+    };
+    [Some((x, shift)), step(-1), step(1)]
+}
 
 type Where = (u32, u64, u64);
 

@@ -71,10 +71,9 @@ impl Planner {
         let slot = &mut self.last[(level & 1) as usize];
         if let Some((l, ox, oy, plan)) = *slot
             && l == level
-            && rect.x0 >= ox
-            && rect.y0 >= oy
             && rect.x1 <= ox + side
             && rect.y1 <= oy + side
+            && starts_inside(layout, level, rect, plan)
         {
             return plan;
         }
@@ -85,6 +84,27 @@ impl Planner {
         }
         made
     }
+}
+
+/// Whether `rect` starts in the interior of `plan`'s tile, inside the level,
+/// in the tile's period: then [`plan`] makes the same plan for it. (A
+/// rectangle in a tile's gutter also lies in a neighbour; remembering the
+/// tile would make which one is read, and fetched, depend on the lookups
+/// before.)
+#[inline]
+fn starts_inside(layout: &Pyramid, level: u32, rect: TexelRect, plan: Plan) -> bool {
+    let Plan::One { x, y, shift } = plan else {
+        return false;
+    };
+    let t = layout.tile_size() as i64;
+    let size = layout.level_size(level);
+    let inside = |i: i64, tile: u64, shift: i64, n: u64| {
+        let start = tile as i64 * t;
+        let end = (start + t).min(n as i64);
+        i.checked_add(shift)
+            .is_some_and(|i| (start..end).contains(&i))
+    };
+    inside(rect.x0, x, shift.0, size.width) && inside(rect.y0, y, shift.1, size.height)
 }
 
 /// Calls `f` with every tile `plan` would read for `rect`.

@@ -446,6 +446,22 @@ mod tests {
             .collect()
     }
 
+    /// The tiles of `keys`, as a daemon would send them.
+    fn tiles_of<F: Fn(u32, u64, u64) -> [u8; 4]>(
+        source: &Synthetic<F>,
+        keys: &[TileKey],
+    ) -> Vec<Arc<Tile>> {
+        keys.iter()
+            .map(|k| {
+                Arc::new(Tile {
+                    key: *k,
+                    side: source.layout.tile_side(),
+                    texels: bytes::Bytes::copy_from_slice(source.tile(k.level, k.x, k.y).unwrap()),
+                })
+            })
+            .collect()
+    }
+
     /// Runs `quads` through the batch twice (the first fetches the tiles,
     /// the second finds them in the L1, as renderers' batches mostly do) and
     /// checks the second's values bit for bit against each lookup alone.
@@ -459,20 +475,7 @@ mod tests {
         let texture = Texture::new(3, "t", layout);
         let cache = TileCache::new(1 << 30);
         let mut out = vec![[f32::NAN; 4]; quads.len()];
-        let fetch = |keys: &[TileKey]| {
-            Ok(keys
-                .iter()
-                .map(|k| {
-                    Arc::new(Tile {
-                        key: *k,
-                        side: layout.tile_side(),
-                        texels: bytes::Bytes::copy_from_slice(
-                            source.tile(k.level, k.x, k.y).unwrap(),
-                        ),
-                    })
-                })
-                .collect())
-        };
+        let fetch = |keys: &[TileKey]| Ok(tiles_of(&source, keys));
         batch::run(&texture, settings, quads, &mut out, &cache, fetch).unwrap();
         let mut out = vec![[f32::NAN; 4]; quads.len()];
         let outcome = batch::run(&texture, settings, quads, &mut out, &cache, fetch).unwrap();
@@ -525,18 +528,7 @@ mod tests {
         let fetched = std::cell::RefCell::new(Vec::new());
         let fetch = |keys: &[TileKey]| {
             fetched.borrow_mut().extend_from_slice(keys);
-            Ok(keys
-                .iter()
-                .map(|k| {
-                    Arc::new(Tile {
-                        key: *k,
-                        side: layout.tile_side(),
-                        texels: bytes::Bytes::copy_from_slice(
-                            source.tile(k.level, k.x, k.y).unwrap(),
-                        ),
-                    })
-                })
-                .collect())
+            Ok(tiles_of(&source, keys))
         };
         let settings = Settings::new(Filter::Bilinear);
         let quads = grid([0.3, 0.4], 2e-3, 0.3, 1.0, 8, &[0.0]);
@@ -580,6 +572,27 @@ mod tests {
         batch::run(&texture, &settings, &elsewhere, &mut out, &cache, fetch).unwrap();
         cache.insert(other(1000));
         assert!(weak.upgrade().is_none(), "let go");
+    }
+
+    /// A case the proptest below found: trilinear lookups along the seam of
+    /// a periodic v (at v = 0), whose texels lie in the gutter of the last
+    /// row of tiles and in the first row's: the second run must find the
+    /// tile the first fetched, whichever it was.
+    #[test]
+    fn along_a_periodic_seam_the_second_run_fetches_nothing() {
+        let layout = world([WrapMode::Periodic, WrapMode::Periodic]);
+        let mut jitter = vec![0.0; 20];
+        jitter[6] = 0.5426491188555017;
+        jitter[13] = -0.4467552116637344;
+        let quads = grid(
+            [0.9664276871001218, 0.0],
+            10f64.powf(-4.521070189017392),
+            0.0,
+            2.4183257461098417f64.exp2(),
+            20,
+            &jitter,
+        );
+        same_as_alone(layout, &Settings::new(Filter::Trilinear), &quads).unwrap();
     }
 
     proptest! {
