@@ -320,7 +320,13 @@ async fn prefetch_rasterises_the_finer_tiles_before_they_are_asked_for() {
             .await
             .unwrap();
         let s = stats(&mut client).await;
-        assert_eq!(s.tiles_prefetched, u64::from(prefetch), "{s:?}");
+        // At least the first candidate is done by now; the daemon may have
+        // gone on to the next ones (one at a time, while a permit is free).
+        if prefetch {
+            assert!(s.tiles_prefetched >= 1, "{s:?}");
+        } else {
+            assert_eq!(s.tiles_prefetched, 0, "{s:?}");
+        }
         // The newest candidate first: the last of the four finer tiles.
         let finer = get_tiles(&mut client, &[key(&info, 4, 7, 3)])
             .await
