@@ -215,6 +215,28 @@ impl<'a, S: TileSource + ?Sized> Window<'a, S> {
         ]
     }
 
+    /// The pixels of texels `i..i + n` of row `j` when the window is one tile
+    /// that holds them all (`4 n` bytes), else `None` (read them one by one
+    /// with [`Window::texel`]).
+    #[inline]
+    pub fn row(&self, i: i64, j: i64, n: usize) -> Option<&'a [u8]> {
+        let WindowKind::Tile {
+            texels,
+            side,
+            ox,
+            oy,
+        } = self.kind
+        else {
+            return None;
+        };
+        let (di, dj) = (i.wrapping_sub(ox) as u64, j.wrapping_sub(oy) as u64);
+        if dj >= side as u64 || di > side as u64 || n as u64 > side as u64 - di {
+            return None;
+        }
+        let at = (dj as usize * side + di as usize) * 4;
+        texels.get(at..at + n * 4)
+    }
+
     /// Texel `(i, j)`, which must lie inside the rectangle the window was made
     /// for (outside it the answer is some texel of the level, or black).
     #[inline]

@@ -8,6 +8,7 @@
 
 use crate::client::Texture;
 use crate::colour::{self, Output, decode};
+use crate::filter::round::{self, floor};
 use crate::filter::{self, Settings, bilinear, gaussian};
 use crate::footprint::{self, Lanes, Quad};
 use vtex_proto::tiling::{Layout, TexelRect};
@@ -45,16 +46,7 @@ pub(super) struct HotTexels<'a> {
 const TWO_52: f64 = (1u64 << 52) as f64;
 
 /// Magnitudes below which [`floor`] is exact.
-const FLOOR_LIMIT: f64 = (1u64 << 51) as f64;
-
-/// `x.floor()` for `|x| < FLOOR_LIMIT`, without a libm call (baseline x86-64
-/// has no rounding instruction): adding 1.5 · 2^52 rounds to an integer.
-#[inline(always)]
-fn floor(x: f64) -> f64 {
-    const ROUND: f64 = 6_755_399_441_055_744.0;
-    let r = (x + ROUND) - ROUND;
-    if r > x { r - 1.0 } else { r }
-}
+const FLOOR_LIMIT: f64 = round::EXACT_BELOW;
 
 impl HotTexels<'_> {
     /// For texel coordinates `xy` of the tile's level: the byte offset of
@@ -380,7 +372,7 @@ fn gaussian(hot: &Held<'_>, texture: &Texture, settings: &Settings, q: &Quad) ->
         let at = ((j - t.oy) as usize * t.side + (i0 - t.ox) as usize) * 4;
         let end = at + (i1 - i0) as usize * 4;
         let pixels = t.texels.get(at..end).unwrap_or(&[]);
-        pixels.chunks_exact(4).map(|p| [p[0], p[1], p[2], p[3]])
+        pixels.as_chunks::<4>().0.iter().copied()
     };
     Step::Value(finish(e.weigh(row, |i, j| t.texel(i, j)), settings.output))
 }

@@ -177,20 +177,39 @@ pub(super) fn eval<S: TileSource + ?Sized>(
             let window = Window::new(layout, fp.level, slice.rect(), src);
             let mut grid = Grid::new(&mut scratch.coverage, slice.cols + 2, slice.rows);
             grid.polygon(&slice.verts);
-            grid.resolve();
             for j in 0..slice.rows {
-                for i in 0..slice.cols {
-                    let w = grid.area(i, j);
-                    if w > 0.0 {
-                        let p = decode(
-                            window.texel(slice.origin.0 + i as i64, slice.origin.1 + j as i64),
-                        );
-                        for k in 0..4 {
-                            sum[k] += w * p[k] as f64;
+                let y = slice.origin.1 + j as i64;
+                let deposits = &grid.deposits(j)[..slice.cols];
+                // The row in f32 (at most a few thousand cells), in registers.
+                let (mut row_sum, mut row_total) = ([0.0f32; 4], 0.0f32);
+                let mut covered = 0.0f64;
+                // Cells outside the polygon weigh 0 and add nothing: no
+                // branch per cell.
+                let mut add = |deposit: f64, p: [u8; 4]| {
+                    covered += deposit;
+                    let w = covered.abs() as f32;
+                    let p = decode(p);
+                    for k in 0..4 {
+                        row_sum[k] += w * p[k];
+                    }
+                    row_total += w;
+                };
+                match window.row(slice.origin.0, y, slice.cols) {
+                    Some(pixels) => {
+                        for (&d, &p) in deposits.iter().zip(pixels.as_chunks::<4>().0) {
+                            add(d, p);
                         }
-                        total += w;
+                    }
+                    None => {
+                        for (i, &d) in deposits.iter().enumerate() {
+                            add(d, window.texel(slice.origin.0 + i as i64, y));
+                        }
                     }
                 }
+                for k in 0..4 {
+                    sum[k] += row_sum[k] as f64;
+                }
+                total += row_total as f64;
             }
         } else {
             // Each sample stands for an equal share of the slice's area.

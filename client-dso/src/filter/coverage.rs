@@ -3,8 +3,11 @@
 //! by row, the change in coverage it causes; a prefix sum along each row then
 //! gives every cell's covered area.
 
+use super::round::{ceil, floor};
+
 /// A grid of `stride × rows` accumulators; cells are `[i, i+1) × [j, j+1)`.
-/// Polygons must lie in `x ∈ [0, stride − 2]`, `y ∈ [0, rows]`.
+/// Polygons must lie in `x ∈ [0, stride − 2]`, `y ∈ [0, rows]` (so that
+/// [`floor`] and [`ceil`] are exact).
 #[derive(Debug)]
 pub struct Grid<'a> {
     acc: &'a mut [f64],
@@ -41,8 +44,8 @@ impl<'a> Grid<'a> {
         };
         let dxdy = (p1[0] - p0[0]) / (p1[1] - p0[1]);
         let mut x = p0[0];
-        let y0 = (p0[1].floor().max(0.0)) as usize;
-        let y1 = (p1[1].ceil() as usize).min(self.rows);
+        let y0 = (floor(p0[1]).max(0.0)) as usize;
+        let y1 = (ceil(p1[1]) as usize).min(self.rows);
         let last = self.stride - 1;
         for y in y0..y1 {
             let row = &mut self.acc[y * self.stride..(y + 1) * self.stride];
@@ -50,9 +53,9 @@ impl<'a> Grid<'a> {
             let xnext = x + dxdy * dy;
             let d = dy * dir;
             let (xa, xb) = if x < xnext { (x, xnext) } else { (xnext, x) };
-            let xa_floor = xa.floor();
+            let xa_floor = floor(xa);
             let ia = (xa_floor.max(0.0) as usize).min(last - 1);
-            let xb_ceil = xb.ceil();
+            let xb_ceil = ceil(xb);
             let ib = (xb_ceil.max(0.0) as usize).min(last);
             if ib <= ia + 1 {
                 // The edge stays within one column in this row.
@@ -84,6 +87,7 @@ impl<'a> Grid<'a> {
     }
 
     /// Turns the accumulators into covered areas, row by row.
+    #[cfg(test)]
     pub fn resolve(&mut self) {
         for row in self.acc.chunks_exact_mut(self.stride) {
             let mut sum = 0.0;
@@ -94,8 +98,16 @@ impl<'a> Grid<'a> {
         }
     }
 
-    /// Covered area of cell `(i, j)` (after [`Grid::resolve`]).
+    /// Row `j`'s accumulators before [`Grid::resolve`]: the absolute value
+    /// of their running sum is each cell's covered area (what `resolve`
+    /// stores), for a caller that reads each cell once.
     #[inline]
+    pub fn deposits(&self, j: usize) -> &[f64] {
+        &self.acc[j * self.stride..(j + 1) * self.stride]
+    }
+
+    /// Covered area of cell `(i, j)` (after [`Grid::resolve`]).
+    #[cfg(test)]
     pub fn area(&self, i: usize, j: usize) -> f64 {
         self.acc[j * self.stride + i]
     }

@@ -101,26 +101,35 @@ impl Ellipse {
         (self.level, self.center, self.conic, self.rect)
     }
 
-    /// Calls `f(j, i0, i1)` for each row `j` whose texel centres `i0..i1`
-    /// may lie inside (a superset by at most the rounding at each end).
-    fn spans(&self, mut f: impl FnMut(i64, i64, i64)) {
+    /// Calls `f(j, i0, i1, dy)` for each row `j` whose texel centres
+    /// `i0..i1` may lie inside (a superset by at most the rounding at each
+    /// end), `dy` the row's centre less the ellipse's.
+    #[inline(always)]
+    fn spans(&self, mut f: impl FnMut(i64, i64, i64, f64)) {
         let [ca, cb, cc] = self.conic;
         let half_inverse = 0.5 / ca;
+        // The discriminant of ca dx² + cb dy dx + (cc dy² − 1) = 0 in dx is
+        // 4 ca − (4 ca cc − cb²) dy².
+        let (four_ca, narrowing) = (4.0 * ca, 4.0 * ca * cc - cb * cb);
+        let x0 = self.rect.x0;
+        let width = self.rect.x1.saturating_sub(x0) as f64;
+        // Texel i's centre is inside for i in (lo, hi), lo and hi the roots
+        // less ½: the span is floor(lo) + 1 .. floor(hi) + 1, found relative
+        // to the rectangle's first column, where the numbers are small and
+        // non-negative once clamped (so truncation is the floor).
+        let origin = self.center[0] - 0.5 - x0 as f64 + 1.0;
         for j in self.rect.y0..self.rect.y1 {
             let dy = j as f64 + 0.5 - self.center[1];
-            // Solve ca dx² + cb dy dx + (cc dy² − 1) < 0 for the row's span.
-            let (lin, cst) = (cb * dy, cc * dy * dy - 1.0);
-            let disc = lin * lin - 4.0 * ca * cst;
-            if disc <= 0.0 {
+            let disc = four_ca - narrowing * dy * dy;
+            if !(disc > 0.0) {
                 continue;
             }
-            let root = disc.sqrt();
-            let lo = (-lin - root) * half_inverse + self.center[0] - 0.5;
-            let hi = (-lin + root) * half_inverse + self.center[0] - 0.5;
-            let i0 = index(lo).saturating_add(1).max(self.rect.x0);
-            let i1 = index(hi).saturating_add(1).min(self.rect.x1);
-            if i0 < i1 {
-                f(j, i0, i1);
+            let mid = origin - cb * dy * half_inverse;
+            let half = disc.sqrt() * half_inverse;
+            let a = (mid - half).max(0.0) as i64;
+            let b = (mid + half).clamp(0.0, width) as i64;
+            if a < b {
+                f(j, x0 + a, x0 + b, dy);
             }
         }
     }
@@ -131,7 +140,7 @@ impl Ellipse {
         if let Plan::One { x, y, .. } = source::plan(layout, self.level, self.rect) {
             return f(self.level, x, y);
         }
-        self.spans(|j, i0, i1| {
+        self.spans(|j, i0, i1, _| {
             let row = TexelRect {
                 x0: i0,
                 y0: j,
@@ -187,30 +196,38 @@ impl Ellipse {
         texel: impl Fn(i64, i64) -> [u8; 4],
     ) -> [f32; 4] {
         let [ca, cb, cc] = self.conic;
-        let mut sum = [0.0f64; 4];
-        let mut total = 0.0f64;
-        self.spans(|j, i0, i1| {
-            let dy = j as f64 + 0.5 - self.center[1];
-            let (lin, quad) = (cb * dy, cc * dy * dy);
-            for (i, p) in (i0..i1).zip(row(j, i0, i1)) {
-                let dx = i as f64 + 0.5 - self.center[0];
-                let r2 = ca * dx * dx + lin * dx + quad;
-                if r2 >= 1.0 {
-                    continue;
-                }
-                let w = weight(r2);
+        // Sums in f32: at most a few hundred weights, each below 1.
+        let mut sum = [0.0f32; 4];
+        let mut total = 0.0f32;
+        self.spans(|j, i0, i1, dy| {
+            let dx = i0 as f64 + 0.5 - self.center[0];
+            // r² along the row by differences: going from dx to dx + 1 adds
+            // ca (2 dx + 1) + cb dy, which itself grows by 2 ca.
+            let mut r2 = (ca * dx + cb * dy) * dx + cc * dy * dy;
+            let mut step = ca * (2.0 * dx + 1.0) + cb * dy;
+            let bend = 2.0 * ca;
+            // The row's sums in locals, which stay in registers.
+            let (mut row_sum, mut row_total) = ([0.0f32; 4], 0.0f32);
+            for p in row(j, i0, i1) {
+                let w = weight(r2) as f32;
                 let p = decode(p);
                 for k in 0..4 {
-                    sum[k] += w * p[k] as f64;
+                    row_sum[k] += w * p[k];
                 }
-                total += w;
+                row_total += w;
+                r2 += step;
+                step += bend;
             }
+            for k in 0..4 {
+                sum[k] += row_sum[k];
+            }
+            total += row_total;
         });
         if !(total > 0.0 && total.is_finite()) {
             let (i, j) = self.nearest();
             return decode(texel(i, j));
         }
-        sum.map(|s| (s / total) as f32)
+        sum.map(|s| s / total)
     }
 }
 
@@ -231,19 +248,25 @@ fn index(x: f64) -> i64 {
 /// Intervals of [`WEIGHTS`] over `r² ∈ [0, 1]`.
 const STEPS: usize = 2048;
 
-/// `exp(−ALPHA r²) − exp(−ALPHA)` at `r² = k / STEPS`, read with linear
-/// interpolation (within 1.2e-7 of the exponentials: a call to `exp` per
-/// texel cost more than the rest of the texel's work).
-static WEIGHTS: [f64; STEPS + 1] = weights();
+/// `exp(−ALPHA r²) − exp(−ALPHA)` at `r² = k / STEPS` and its slope per
+/// step there, read at the nearest knot along its tangent (within 1.2e-7 of
+/// the exponentials, as linear interpolation between knots is: a call to
+/// `exp` per texel cost more than the rest of the texel's work).
+static WEIGHTS: [[f64; 2]; STEPS + 1] = weights();
 
-/// The weight of a texel centre at `r²` (`r² < 1`; NaN stays NaN).
+/// The weight of a texel centre at `r²`: zero from the rim out, so that a
+/// span's ends (rounded outwards) need no test. `r²` is finite (a quadratic
+/// form of finite numbers).
 #[inline(always)]
 fn weight(r2: f64) -> f64 {
-    let x = r2 * STEPS as f64;
-    // Through i32, a cheaper conversion than to usize (same value here).
-    let k = (x as i32).clamp(0, STEPS as i32 - 1) as usize;
-    let t = x - k as f64;
-    WEIGHTS[k] + (WEIGHTS[k + 1] - WEIGHTS[k]) * t
+    const ROUND: f64 = 6_755_399_441_055_744.0;
+    let x = r2.max(0.0).min(1.0) * STEPS as f64;
+    // The nearest knot: adding 1.5 · 2^52 rounds x to an integer, which is
+    // then the low bits of the sum (no conversion instruction, no clamps).
+    let y = x + ROUND;
+    let k = (y.to_bits().wrapping_sub(ROUND.to_bits()) as usize).min(STEPS);
+    let [value, slope] = WEIGHTS[k];
+    value + slope * (x - (y - ROUND))
 }
 
 /// `e^−x` for `x ∈ [0, ALPHA]`, by its series (`exp` is not `const`).
@@ -257,14 +280,17 @@ const fn exp_neg(x: f64) -> f64 {
     sum
 }
 
-const fn weights() -> [f64; STEPS + 1] {
+const fn weights() -> [[f64; 2]; STEPS + 1] {
     let rim = exp_neg(ALPHA);
-    let mut table = [0.0; STEPS + 1];
+    let mut table = [[0.0; 2]; STEPS + 1];
     let mut k = 0;
-    while k < STEPS {
-        table[k] = exp_neg(ALPHA * k as f64 / STEPS as f64) - rim;
+    while k <= STEPS {
+        let e = exp_neg(ALPHA * k as f64 / STEPS as f64);
+        table[k] = [e - rim, -ALPHA / STEPS as f64 * e];
         k += 1;
     }
+    // Exactly zero at the rim, where every r² ≥ 1 lands.
+    table[STEPS][0] = 0.0;
     table
 }
 
@@ -295,8 +321,12 @@ mod tests {
 
     #[test]
     fn weights_fall_to_zero_at_the_rim() {
-        assert_eq!(WEIGHTS[STEPS], 0.0);
-        assert!((WEIGHTS[0] - (1.0 - (-ALPHA).exp())).abs() < 1e-15);
+        assert_eq!(WEIGHTS[STEPS][0], 0.0);
+        assert!((WEIGHTS[0][0] - (1.0 - (-ALPHA).exp())).abs() < 1e-15);
         assert!(weight(1.0 - 1e-12) < 1e-9);
+        for outside in [1.0, 1.0 + 1e-12, 1.5, 1e300, f64::INFINITY] {
+            assert_eq!(weight(outside), 0.0, "r² = {outside}");
+        }
+        assert_eq!(weight(-1e-17), WEIGHTS[0][0]);
     }
 }

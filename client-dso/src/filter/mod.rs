@@ -25,6 +25,7 @@ pub(crate) mod gaussian;
 mod hard_cases;
 mod point;
 mod reference;
+pub(crate) mod round;
 
 use crate::colour::{self, Output};
 use crate::error::Error;

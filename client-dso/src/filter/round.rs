@@ -1,0 +1,56 @@
+//! `floor` and `ceil` for the per-texel paths, without a libm call: baseline
+//! x86-64 has no rounding instruction, and `f64::floor` there is a call of
+//! some twenty instructions. Adding 1.5 · 2^52 rounds to the nearest integer;
+//! a comparison corrects it to the floor or the ceiling.
+
+/// Magnitudes below which [`floor`] and [`ceil`] are exact (elsewhere they
+/// may be wrong or NaN: callers check, or their numbers are small).
+pub(crate) const EXACT_BELOW: f64 = (1u64 << 51) as f64;
+
+const ROUND: f64 = 6_755_399_441_055_744.0;
+
+/// `x.floor()` for `|x| < EXACT_BELOW`.
+#[inline(always)]
+pub(crate) fn floor(x: f64) -> f64 {
+    let r = (x + ROUND) - ROUND;
+    if r > x { r - 1.0 } else { r }
+}
+
+/// `x.ceil()` for `|x| < EXACT_BELOW`.
+#[inline(always)]
+pub(crate) fn ceil(x: f64) -> f64 {
+    let r = (x + ROUND) - ROUND;
+    if r < x { r + 1.0 } else { r }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn floor_and_ceil_are_the_library_s(x in -EXACT_BELOW..EXACT_BELOW, small in -1e3f64..1e3) {
+            for v in [x, small, small.trunc(), small.trunc() + 0.5, -small.trunc() - 0.5] {
+                prop_assert_eq!(floor(v), v.floor(), "floor {}", v);
+                prop_assert_eq!(ceil(v), v.ceil(), "ceil {}", v);
+            }
+        }
+    }
+
+    #[test]
+    fn edges_of_the_range() {
+        for v in [
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0 - f64::EPSILON / 2.0,
+            EXACT_BELOW - 0.5,
+            -EXACT_BELOW + 0.5,
+        ] {
+            assert_eq!(floor(v), v.floor(), "floor {v}");
+            assert_eq!(ceil(v), v.ceil(), "ceil {v}");
+        }
+    }
+}
