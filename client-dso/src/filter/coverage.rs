@@ -47,16 +47,20 @@ impl<'a> Grid<'a> {
         let y0 = (floor(p0[1]).max(0.0)) as usize;
         let y1 = (ceil(p1[1]) as usize).min(self.rows);
         let last = self.stride - 1;
+        // The row's top as a float, counted along (no conversion per row).
+        let mut top = y0 as f64;
         for y in y0..y1 {
             let row = &mut self.acc[y * self.stride..(y + 1) * self.stride];
-            let dy = ((y + 1) as f64).min(p1[1]) - (y as f64).max(p0[1]);
+            let bottom = top + 1.0;
+            let dy = below(bottom, p1[1]) - above(top, p0[1]);
+            top = bottom;
             let xnext = x + dxdy * dy;
             let d = dy * dir;
             let (xa, xb) = if x < xnext { (x, xnext) } else { (xnext, x) };
             let xa_floor = floor(xa);
-            let ia = (xa_floor.max(0.0) as usize).min(last - 1);
+            let ia = column(xa_floor).min(last - 1);
             let xb_ceil = ceil(xb);
-            let ib = (xb_ceil.max(0.0) as usize).min(last);
+            let ib = column(xb_ceil).min(last);
             if ib <= ia + 1 {
                 // The edge stays within one column in this row.
                 let xmf = 0.5 * (x + xnext) - xa_floor;
@@ -111,6 +115,30 @@ impl<'a> Grid<'a> {
     pub fn area(&self, i: usize, j: usize) -> f64 {
         self.acc[j * self.stride + i]
     }
+}
+
+/// The smaller of two numbers of the grid (plain comparisons: they are
+/// finite, so `f64::min`'s NaN handling is not needed).
+#[inline(always)]
+fn below(a: f64, b: f64) -> f64 {
+    if a < b { a } else { b }
+}
+
+/// The larger of two numbers of the grid.
+#[inline(always)]
+fn above(a: f64, b: f64) -> f64 {
+    if a > b { a } else { b }
+}
+
+/// The column index of a whole number `x` of the grid (negative counts as
+/// 0): below 2^52, adding 2^52 leaves `x` as the low bits of the sum, which
+/// costs less than a saturating conversion.
+#[inline(always)]
+fn column(x: f64) -> usize {
+    const TWO_52: f64 = (1u64 << 52) as f64;
+    (above(x, 0.0) + TWO_52)
+        .to_bits()
+        .wrapping_sub(TWO_52.to_bits()) as usize
 }
 
 #[cfg(test)]
