@@ -227,7 +227,7 @@ fn replay_command(track: &Track, args: &ReplayArgs) -> Result<(), String> {
             per_frame_seconds: done.per_frame.iter().map(Duration::as_secs_f64).collect(),
             stream_seconds: done.stream_time.as_secs_f64(),
             peak_rss_bytes: process::peak_rss_bytes(None),
-            ..after.since(&before)
+            counters: after.since(&before),
         };
         println!(
             "RESULT {}",

@@ -20,6 +20,8 @@ pub mod stream;
 
 use serde::{Deserialize, Serialize};
 
+pub use replay::Counters;
+
 /// What one replay process measured of one stream.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct RunResult {
@@ -36,36 +38,34 @@ pub struct RunResult {
     pub per_frame_seconds: Vec<f64>,
     /// Making the stream (the scene's work, not the texture system's).
     pub stream_seconds: f64,
-    pub l1_hits: u64,
-    pub l1_misses: u64,
-    pub get_tiles_calls: u64,
-    pub tiles_fetched: u64,
-    /// Tile texels received from the daemon (the payload of the messages).
-    pub wire_bytes: u64,
-    /// As the daemon counted during this replay.
-    pub tiles_rasterised: u64,
-    /// Of those, rasterised ahead of any request (a prefetching daemon).
-    pub tiles_prefetched: u64,
-    pub daemon_hits: u64,
-    pub daemon_misses: u64,
-    pub daemon_raster_seconds: f64,
     /// Peak resident memory of the replaying process.
     pub peak_rss_bytes: u64,
-    /// The bitmap's pyramid: time to build it and its texels.
-    pub build_seconds: f64,
-    pub pyramid_bytes: u64,
+    /// What the texture system and its daemon counted during the replay.
+    #[serde(flatten)]
+    pub counters: Counters,
 }
 
 impl RunResult {
+    /// The method, and the condition when there is one: `vtex (warm daemon)`.
+    pub fn label(&self) -> String {
+        if self.condition.is_empty() {
+            self.method.clone()
+        } else {
+            format!("{} ({})", self.method, self.condition)
+        }
+    }
+
     pub fn ns_per_lookup(&self) -> f64 {
         self.texture_seconds * 1e9 / self.lookups.max(1) as f64
     }
 
     pub fn l1_hit_rate(&self) -> f64 {
-        self.l1_hits as f64 / (self.l1_hits + self.l1_misses).max(1) as f64
+        let c = &self.counters;
+        c.l1_hits as f64 / (c.l1_hits + c.l1_misses).max(1) as f64
     }
 
     pub fn daemon_hit_rate(&self) -> f64 {
-        self.daemon_hits as f64 / (self.daemon_hits + self.daemon_misses).max(1) as f64
+        let c = &self.counters;
+        c.daemon_hits as f64 / (c.daemon_hits + c.daemon_misses).max(1) as f64
     }
 }

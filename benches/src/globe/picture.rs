@@ -54,45 +54,51 @@ impl Frame {
 
 /// Pictures side by side (equal heights), separated by `gap` black pixels.
 pub fn side_by_side(pictures: &[Pixmap], gap: u32) -> Option<Pixmap> {
-    let height = pictures.iter().map(Pixmap::height).max()?;
-    let width = pictures.iter().map(Pixmap::width).sum::<u32>()
-        + gap * (pictures.len() as u32).saturating_sub(1);
-    let mut sheet = Pixmap::new(width, height)?;
-    sheet.fill(tiny_skia::Color::BLACK);
-    let mut x = 0;
-    for p in pictures {
-        sheet.draw_pixmap(
-            x as i32,
-            0,
-            p.as_ref(),
-            &tiny_skia::PixmapPaint::default(),
-            tiny_skia::Transform::identity(),
-            None,
-        );
-        x += p.width() + gap;
-    }
-    Some(sheet)
+    stack(pictures, gap, Axis::Across)
 }
 
 /// Rows of pictures, each row side by side, rows stacked with `gap` between.
 pub fn sheet(rows: &[Vec<Pixmap>], gap: u32) -> Option<Pixmap> {
     let rows: Vec<Pixmap> = rows.iter().filter_map(|r| side_by_side(r, gap)).collect();
-    let width = rows.iter().map(Pixmap::width).max()?;
-    let height =
-        rows.iter().map(Pixmap::height).sum::<u32>() + gap * (rows.len() as u32).saturating_sub(1);
-    let mut out = Pixmap::new(width, height)?;
+    stack(&rows, gap, Axis::Down)
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Axis {
+    Across,
+    Down,
+}
+
+/// Pictures one after another along `axis`, `gap` black pixels apart, on a
+/// black sheet as deep as the deepest.
+fn stack(pictures: &[Pixmap], gap: u32, axis: Axis) -> Option<Pixmap> {
+    let (along, across): (fn(&Pixmap) -> u32, fn(&Pixmap) -> u32) = match axis {
+        Axis::Across => (Pixmap::width, Pixmap::height),
+        Axis::Down => (Pixmap::height, Pixmap::width),
+    };
+    let depth = pictures.iter().map(across).max()?;
+    let length =
+        pictures.iter().map(along).sum::<u32>() + gap * (pictures.len() as u32).saturating_sub(1);
+    let mut out = match axis {
+        Axis::Across => Pixmap::new(length, depth)?,
+        Axis::Down => Pixmap::new(depth, length)?,
+    };
     out.fill(tiny_skia::Color::BLACK);
-    let mut y = 0;
-    for r in &rows {
+    let mut at = 0;
+    for p in pictures {
+        let (x, y) = match axis {
+            Axis::Across => (at, 0),
+            Axis::Down => (0, at),
+        };
         out.draw_pixmap(
-            0,
+            x as i32,
             y as i32,
-            r.as_ref(),
+            p.as_ref(),
             &tiny_skia::PixmapPaint::default(),
             tiny_skia::Transform::identity(),
             None,
         );
-        y += r.height() + gap;
+        at += along(p) + gap;
     }
     Some(out)
 }
@@ -128,4 +134,35 @@ pub fn thumbnail(p: &Pixmap, factor: u32) -> Option<Pixmap> {
         }
     }
     Some(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn filled(w: u32, h: u32, v: u8) -> Pixmap {
+        let mut p = Pixmap::new(w, h).unwrap();
+        p.fill(tiny_skia::Color::from_rgba8(v, v, v, 255));
+        p
+    }
+
+    #[test]
+    fn a_sheet_places_each_picture_after_the_last_with_gaps() {
+        let rows = vec![
+            vec![filled(3, 2, 10), filled(2, 4, 20)],
+            vec![filled(4, 1, 30)],
+        ];
+        let sheet = sheet(&rows, 1).unwrap();
+        // Row 1 is 3 + 1 + 2 wide and 4 deep; row 2 is 4 x 1, one gap below.
+        assert_eq!((sheet.width(), sheet.height()), (6, 6));
+        let at = |x: u32, y: u32| sheet.pixel(x, y).unwrap().red();
+        assert_eq!(at(0, 0), 10);
+        assert_eq!(at(2, 1), 10);
+        assert_eq!(at(0, 2), 0, "below the shorter picture: black");
+        assert_eq!(at(3, 0), 0, "the gap");
+        assert_eq!(at(4, 3), 20);
+        assert_eq!(at(0, 4), 0, "the gap between rows");
+        assert_eq!(at(3, 5), 30);
+        assert_eq!(at(4, 5), 0, "right of the narrower row");
+    }
 }

@@ -6,7 +6,8 @@ use std::time::{Duration, Instant};
 
 use vtex_client::{Client, Options, Quad, Settings, Texture, batch};
 
-use super::RunResult;
+use serde::{Deserialize, Serialize};
+
 use super::camera::camera;
 use super::picture::Frame;
 use super::stream::{self, Stream};
@@ -19,27 +20,33 @@ pub trait Lookups {
     fn counters(&self) -> Counters;
 }
 
-/// Counters of a texture system, read before and after a replay.
-#[derive(Clone, Copy, Debug, Default)]
+/// Counters of a texture system (and of its daemon, where there is one),
+/// read before and after a replay; a result holds their difference.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
 pub struct Counters {
     pub l1_hits: u64,
     pub l1_misses: u64,
     pub get_tiles_calls: u64,
     pub tiles_fetched: u64,
+    /// Tile texels received from the daemon (the payload of the messages).
     pub wire_bytes: u64,
+    /// As the daemon counted them.
     pub tiles_rasterised: u64,
+    /// Of those, rasterised ahead of any request (a prefetching daemon).
     pub tiles_prefetched: u64,
     pub daemon_hits: u64,
     pub daemon_misses: u64,
     pub daemon_raster_micros: u64,
+    /// The bitmap's pyramid: time to build it and its texels (not counts:
+    /// kept as they are by [`Counters::since`]).
     pub build_seconds: f64,
     pub pyramid_bytes: u64,
 }
 
 impl Counters {
-    /// What happened between `before` and `self`, as a result's counters.
-    pub fn since(&self, before: &Counters) -> RunResult {
-        RunResult {
+    /// What happened between `before` and `self`.
+    pub fn since(&self, before: &Counters) -> Counters {
+        Counters {
             l1_hits: self.l1_hits - before.l1_hits,
             l1_misses: self.l1_misses - before.l1_misses,
             get_tiles_calls: self.get_tiles_calls - before.get_tiles_calls,
@@ -49,12 +56,14 @@ impl Counters {
             tiles_prefetched: self.tiles_prefetched - before.tiles_prefetched,
             daemon_hits: self.daemon_hits - before.daemon_hits,
             daemon_misses: self.daemon_misses - before.daemon_misses,
-            daemon_raster_seconds: (self.daemon_raster_micros - before.daemon_raster_micros) as f64
-                / 1e6,
+            daemon_raster_micros: self.daemon_raster_micros - before.daemon_raster_micros,
             build_seconds: self.build_seconds,
             pyramid_bytes: self.pyramid_bytes,
-            ..RunResult::default()
         }
+    }
+
+    pub fn daemon_raster_seconds(&self) -> f64 {
+        self.daemon_raster_micros as f64 / 1e6
     }
 }
 

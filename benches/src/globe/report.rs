@@ -213,11 +213,7 @@ pub fn markdown(e: &Experiment) -> String {
         rule.push_str("---:|---:|---:|---:|---:|---:|---:|---:|");
         let _ = writeln!(s, "{header}\n{rule}");
         for r in e.runs.iter().filter(|r| r.stream == name) {
-            let label = if r.condition.is_empty() {
-                r.method.clone()
-            } else {
-                format!("{} ({})", r.method, r.condition)
-            };
+            let label = r.label();
             let _ = write!(s, "| {label} | {:.3} |", r.texture_seconds);
             for b in bitmaps.iter().filter(|b| b.stream == name) {
                 let _ = write!(
@@ -234,10 +230,10 @@ pub fn markdown(e: &Experiment) -> String {
                 r.ns_per_lookup(),
                 r.lookups,
                 r.batches,
-                dash(r.tiles_rasterised.to_string()),
+                dash(r.counters.tiles_rasterised.to_string()),
                 r.l1_hit_rate(),
                 dash(format!("{:.3}", r.daemon_hit_rate())),
-                dash(mb(r.wire_bytes)),
+                dash(mb(r.counters.wire_bytes)),
                 mb(r.peak_rss_bytes),
             );
         }
@@ -253,16 +249,21 @@ pub fn markdown(e: &Experiment) -> String {
                 s,
                 "\nOf the cold replay's {:.3} s, the daemon spent {:.3} s rasterising {} tiles \
                  (on its own threads; the client waits for the ones a batch lacks).",
-                cold.texture_seconds, cold.daemon_raster_seconds, cold.tiles_rasterised
+                cold.texture_seconds,
+                cold.counters.daemon_raster_seconds(),
+                cold.counters.tiles_rasterised
             );
             if let Some(p) = find(&e.runs, "vtex", "cold daemon, prefetch", name) {
                 let _ = writeln!(
                     s,
                     "\nThe prefetching daemon rasterised {} tiles, {} of them before any request \
                      ({:+.0}% raster work), and the replay took {:.3} s.",
-                    p.tiles_rasterised,
-                    p.tiles_prefetched,
-                    100.0 * (p.tiles_rasterised as f64 / cold.tiles_rasterised.max(1) as f64 - 1.0),
+                    p.counters.tiles_rasterised,
+                    p.counters.tiles_prefetched,
+                    100.0
+                        * (p.counters.tiles_rasterised as f64
+                            / cold.counters.tiles_rasterised.max(1) as f64
+                            - 1.0),
                     p.texture_seconds
                 );
             }
@@ -333,8 +334,8 @@ pub fn markdown(e: &Experiment) -> String {
             s,
             "| {} pyramid, RGBA8 tiles with gutters, uncompressed (built in {:.1} s) | {} |",
             b.method,
-            b.build_seconds,
-            mb(b.pyramid_bytes)
+            b.counters.build_seconds,
+            mb(b.counters.pyramid_bytes)
         );
     }
     let _ = writeln!(
@@ -349,7 +350,8 @@ pub fn markdown(e: &Experiment) -> String {
     if let Some(sh) = &e.sharing {
         let _ = writeln!(s, "## Sharing: {} render processes at once\n", sh.processes);
         let sum = |rs: &[RunResult], f: fn(&RunResult) -> u64| rs.iter().map(f).sum::<u64>();
-        let single = find(&e.runs, "vtex", "cold daemon", "reyes").map(|r| r.tiles_rasterised);
+        let single =
+            find(&e.runs, "vtex", "cold daemon", "reyes").map(|r| r.counters.tiles_rasterised);
         let _ = writeln!(
             s,
             "The Reyes track replayed by {n} processes started together.\n\n\
@@ -366,7 +368,7 @@ pub fn markdown(e: &Experiment) -> String {
                 .max()
                 .unwrap_or(0)),
             sh.private_wall.as_secs_f64(),
-            sum(&sh.private, |r| r.tiles_rasterised),
+            sum(&sh.private, |r| r.counters.tiles_rasterised),
             mean(&sh.private),
             mb(sh
                 .private
@@ -455,16 +457,12 @@ fn summary(e: &Experiment) -> String {
             .and_then(|m| find(&e.runs, m, "", name))
             .map(|r| r.texture_seconds);
         for r in e.runs.iter().filter(|r| r.stream == name) {
-            let label = if r.condition.is_empty() {
-                r.method.clone()
-            } else {
-                format!("{} ({})", r.method, r.condition)
-            };
+            let label = r.label();
             let ratio = base.map_or("—".into(), |b| {
                 format!("{:.2}×", r.texture_seconds / b.max(1e-12))
             });
             let tiles = if r.method == "vtex" {
-                r.tiles_rasterised.to_string()
+                r.counters.tiles_rasterised.to_string()
             } else {
                 "—".into()
             };

@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Instructions per lookup of cases of the lookup bench, under callgrind: they
+# repeat exactly from run to run, where times on a shared machine do not.
+#
+#   benches/scripts/instructions.sh 'l1_hit_batch_of_256/box$' 'l1_hit_batch_of_256/gaussian$'
+#
+# Counts the instructions inside `batch::run` and divides by its calls times
+# the lookups per call (256 in every case of the bench). Needs valgrind.
+set -euo pipefail
+command -v valgrind >/dev/null || { echo "needs valgrind (apt-get install valgrind)" >&2; exit 1; }
+root=$(cd "$(dirname "$0")/../.." && pwd)
+bin=$(cd "$root" && cargo bench -p vtex-client --bench lookup --no-run 2>&1 |
+    sed -n 's/.*Executable .*(\(.*\))$/\1/p' | tail -1)
+[[ $bin = /* ]] || bin="$root/$bin"
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+for case in "$@"; do
+    (cd "$work" && valgrind --tool=callgrind --callgrind-out-file=out \
+        --toggle-collect='vtex_client::batch::run*' \
+        "$bin" --bench --profile-time 1 "$case" >/dev/null 2>&1)
+    total=$(sed -n 's/^summary: \([0-9]*\).*/\1/p' "$work/out")
+    # Calls of batch::run: the `calls=` line after each call site naming it
+    # (callgrind names a function once, by number after).
+    id=$(grep -o '^c\?fn=([0-9]*) vtex_client::batch::run$' "$work/out" | head -1 | grep -o '([0-9]*)' || true)
+    calls=$(awk -v site="cfn=$id" '$1 == site || index($0, site " ") == 1 { getline; split($1, c, "="); n += c[2] } END { print n + 0 }' "$work/out")
+    if [[ $calls -eq 0 ]]; then
+        echo "$case: no calls of batch::run found" >&2
+        continue
+    fi
+    awk -v c="$case" -v t="$total" -v n="$calls" 'BEGIN { printf "%s: %.0f instructions per lookup (%d batches)\n", c, t / (n * 256), n }'
+done
