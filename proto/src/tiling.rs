@@ -338,6 +338,14 @@ pub fn tile_holding(
     wrap: WrapMode,
 ) -> Option<(u64, i64)> {
     let n = n as i64;
+    if t.count_ones() == 1 && (0..n).contains(&i0) {
+        // The common case, first: a rectangle starting inside the level, in
+        // the tile of its first texel (what the search below finds first).
+        let x = i0 >> t.trailing_zeros();
+        if i1 <= (x + 1) * t + g {
+            return Some((x as u64, 0));
+        }
+    }
     let shift = match wrap {
         WrapMode::Periodic if !(0..n).contains(&i0) => i0.checked_rem_euclid(n)?.checked_sub(i0)?,
         WrapMode::Periodic | WrapMode::Clamp | WrapMode::Black => 0,
@@ -743,6 +751,12 @@ mod tests {
             let holds = |x: i64| x * t - g <= i0 + shift && i1 + shift <= (x + 1) * t + g;
             let any = (0..tiles as i64).any(holds);
             prop_assert_eq!(got.is_some(), any);
+            // The same tile as the search alone picks (the tile a lookup
+            // reads must not depend on the path that found it).
+            let a = i0 + shift;
+            let first = a.div_euclid(t).clamp(0, tiles as i64 - 1);
+            let searched = (first..=(first + 1).min(tiles as i64 - 1)).find(|&x| holds(x));
+            prop_assert_eq!(got.map(|(x, _)| x as i64), searched);
             if let Some((x, s)) = got {
                 prop_assert_eq!(s, shift);
                 prop_assert!(holds(x as i64) && x < tiles);
