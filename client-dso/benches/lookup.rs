@@ -37,6 +37,12 @@ fn grid(layout: &Layout, level: u32, i0: f64, j0: f64, size: f64, stretch: f64) 
 /// An L1 holding every tile the grid needs (pseudo-random texels).
 fn filled_cache(texture: &Texture, filter: Filter, quads: &[Quad]) -> TileCache {
     let cache = TileCache::new(1 << 30);
+    fill(&cache, texture, filter, quads);
+    cache
+}
+
+/// Puts every tile of `texture` the quads need into `cache`.
+fn fill(cache: &TileCache, texture: &Texture, filter: Filter, quads: &[Quad]) {
     let layout = &texture.layout;
     let mut state = 0x2545_F491_4F6C_DD1Du64;
     for q in quads {
@@ -75,7 +81,6 @@ fn filled_cache(texture: &Texture, filter: Filter, quads: &[Quad]) -> TileCache 
             },
         );
     }
-    cache
 }
 
 fn level0(layout: &Layout) -> (f64, f64) {
@@ -148,7 +153,7 @@ fn l1_hits(c: &mut Criterion) {
 }
 
 /// Random bilinear (and gaussian) lookups over ~360 MB of L1 tiles (1,280 tiles of level 6),
-/// 64 different batches of 256 taken in turn.
+/// 64 different batches of 256 taken in turn; and the bilinear ones on two textures in turn.
 fn l1_hits_incoherent(c: &mut Criterion) {
     let layout = world_layout();
     let texture = Texture::new(1, "bench", layout);
@@ -198,6 +203,22 @@ fn l1_hits_incoherent(c: &mut Criterion) {
             })
         });
     }
+    // A shader reading two textures over the same surface (colour, bump),
+    // batch by batch: the same lookups, alternately on each (720 MB of tiles).
+    let bump = Texture::new(2, "bump", layout);
+    let cache = TileCache::new(1 << 31);
+    fill(&cache, &texture, Filter::Bilinear, &all);
+    fill(&cache, &bump, Filter::Bilinear, &all);
+    let mut out = vec![[0.0f32; 4]; 256];
+    let settings = Settings::new(Filter::Bilinear);
+    let mut next = 0;
+    group.bench_function("bilinear_over_360MB_two_textures", |b| {
+        b.iter(|| {
+            next = (next + 1) % (2 * batches.len());
+            let texture = if next % 2 == 0 { &texture } else { &bump };
+            run_batch(texture, &settings, &batches[next / 2], &mut out, &cache)
+        })
+    });
     group.finish();
 }
 

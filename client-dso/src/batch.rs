@@ -38,6 +38,10 @@ struct Buffers {
     /// Lookups waiting for tiles the L1 lacked: (index, lookup).
     pending: Vec<(usize, Prepared)>,
     tiles: BatchTiles,
+    /// The tiles kept for the last other textures this thread read, newest
+    /// last: a shader reads a few textures per grid (colour, bump,
+    /// specular), and each keeps its own.
+    other_textures: Vec<BatchTiles>,
     missing: Vec<TileKey>,
     scratch: Scratch,
     lanes: Lanes,
@@ -63,6 +67,7 @@ pub fn run(
     // Taken, not borrowed: a fetch that re-enters on this thread (or a
     // panic) costs fresh buffers, never a double borrow.
     let mut buffers = BUFFERS.with(|b| std::mem::take(&mut *b.borrow_mut()));
+    buffers.keep_tiles_for(cache, texture.id);
     buffers.tiles.begin(cache, texture.id);
     let outcome = run_with(&mut buffers, texture, settings, quads, out, cache, fetch);
     buffers.tiles.end(cache, outcome.is_ok());
@@ -71,6 +76,41 @@ pub fn run(
     buffers.ahead.clear();
     BUFFERS.with(|b| *b.borrow_mut() = buffers);
     outcome
+}
+
+/// Textures besides the current one whose tiles a thread keeps.
+const OTHER_TEXTURES: usize = 3;
+
+impl Buffers {
+    /// Makes `tiles` the ones kept for `texture` (or an empty set) and puts
+    /// the current ones aside, keeping those of the last [`OTHER_TEXTURES`]
+    /// other textures. Sets aside that the L1 has evicted since are let go
+    /// here, so that, as for the current set, a tile the L1 evicts is held
+    /// no longer than the thread's next batch.
+    fn keep_tiles_for(&mut self, cache: &TileCache, texture: u64) {
+        self.other_textures.retain(|t| t.still_valid(cache));
+        if self.tiles.kept_texture() == Some(texture) {
+            return;
+        }
+        let wanted = self
+            .other_textures
+            .iter()
+            .position(|t| t.kept_texture() == Some(texture));
+        let next = match wanted {
+            Some(at) => self.other_textures.remove(at),
+            None if self.other_textures.len() >= OTHER_TEXTURES => {
+                // The oldest makes room; its buffers are reused.
+                let mut oldest = self.other_textures.remove(0);
+                oldest.clear();
+                oldest
+            }
+            None => BatchTiles::default(),
+        };
+        let current = std::mem::replace(&mut self.tiles, next);
+        if current.still_valid(cache) {
+            self.other_textures.push(current);
+        }
+    }
 }
 
 /// One pass over the lookups: each is prepared, its tiles resolved (the
@@ -95,6 +135,7 @@ fn run_with(
         scratch,
         lanes,
         ahead,
+        other_textures: _,
     } = buffers;
     let area = settings.filter.covers_area();
     let mut kind = match settings.filter {
@@ -413,8 +454,9 @@ type Where = (u32, u64, u64);
 /// The tiles one batch has resolved (present, or known missing from the L1),
 /// with the last one found first: neighbouring lookups share tiles.
 ///
-/// Kept for the thread's next batch on the same texture and cache while the
-/// cache evicts nothing (so every tile kept is still in it): a tile is then
+/// Kept for the thread's next batch on the same texture and cache (see
+/// [`Buffers::keep_tiles_for`]) while the cache evicts nothing (so every
+/// tile kept is still in it): a tile is then
 /// taken from the L1 — a lock and a reference count, locked instructions —
 /// once per thread rather than once per batch. A tile the L1 evicts is held
 /// no longer than the thread's next batch, and counts against the L1's
@@ -454,6 +496,18 @@ impl BatchTiles {
         self.last.set(0);
         self.kept_for = None;
         self.missed = false;
+    }
+
+    /// The texture the entries were resolved for, if any.
+    fn kept_texture(&self) -> Option<u64> {
+        self.kept_for.map(|(_, texture, _)| texture)
+    }
+
+    /// Whether the entries are still those of tiles in `cache` (it has
+    /// evicted nothing since they were resolved).
+    fn still_valid(&self, cache: &TileCache) -> bool {
+        self.kept_for
+            .is_some_and(|(id, _, evictions)| id == cache.id() && evictions == cache.evictions())
     }
 
     /// Starts a batch: the entries of the last are kept when they were

@@ -566,6 +566,73 @@ mod tests {
         assert!(weak.upgrade().is_none(), "let go");
     }
 
+    /// A thread alternating textures (a shader reading colour, then bump,
+    /// grid by grid) keeps each texture's tiles: back on the first texture it
+    /// still holds them and counts them as hits; after an eviction its next
+    /// batch, on either texture, lets them go.
+    #[test]
+    fn a_thread_keeps_tiles_for_each_texture_it_reads() {
+        let layout = world([WrapMode::Periodic, WrapMode::Clamp]);
+        let (colour, bump) = (Texture::new(3, "c", layout), Texture::new(4, "b", layout));
+        let source = Synthetic::new(layout, hashed_texel);
+        let cache = TileCache::new((layout.tile_bytes() * 64) as u64);
+        let fetched = std::cell::RefCell::new(Vec::new());
+        let fetch = |keys: &[TileKey]| {
+            fetched.borrow_mut().extend_from_slice(keys);
+            Ok(tiles_of(&source, keys))
+        };
+        let settings = Settings::new(Filter::Bilinear);
+        let quads = grid([0.3, 0.4], 2e-3, 0.3, 1.0, 8, &[0.0]);
+        let mut out = vec![[0.0f32; 4]; quads.len()];
+        let first = batch::run(&colour, &settings, &quads, &mut out, &cache, fetch).unwrap();
+        let key = fetched.borrow()[0];
+        assert_eq!(key.texture, colour.id);
+        batch::run(&bump, &settings, &quads, &mut out, &cache, fetch).unwrap();
+        let tile = cache.get(&key).unwrap();
+        assert_eq!(
+            Arc::strong_count(&tile),
+            3,
+            "held by the L1, by the thread for the colour texture, and here"
+        );
+        let before = cache.stats();
+        let again = batch::run(&colour, &settings, &quads, &mut out, &cache, fetch).unwrap();
+        let after = cache.stats();
+        assert_eq!((again.fetched, again.tiles), (0, first.tiles));
+        assert_eq!(
+            after.hits - before.hits,
+            again.tiles as u64,
+            "each kept tile is a hit"
+        );
+        assert_eq!(after.misses, before.misses);
+
+        // Evict it; a batch on the other texture lets the colour's kept
+        // tiles go too, and the L1 stops counting them at its next insert.
+        let weak = Arc::downgrade(&tile);
+        drop(tile);
+        let other = |x: u64| {
+            Arc::new(Tile {
+                key: TileKey {
+                    texture: 99,
+                    level: 0,
+                    x,
+                    y: 0,
+                },
+                side: layout.tile_side(),
+                texels: vec![0u8; layout.tile_bytes()].into(),
+            })
+        };
+        for x in 0..200 {
+            cache.insert(other(x));
+        }
+        assert!(cache.get(&key).is_none(), "evicted from the L1");
+        assert!(weak.upgrade().is_some(), "still held by the thread");
+        let elsewhere = grid([0.7, 0.6], 2e-3, 0.0, 1.0, 2, &[0.0]);
+        let mut out = vec![[0.0f32; 4]; elsewhere.len()];
+        batch::run(&bump, &settings, &elsewhere, &mut out, &cache, fetch).unwrap();
+        cache.insert(other(1000));
+        assert!(weak.upgrade().is_none(), "let go");
+    }
+
     /// A case the proptest below found: trilinear lookups along the seam of
     /// a periodic v (at v = 0), whose texels lie in the gutter of the last
     /// row of tiles and in the first row's: the second run must find the
