@@ -94,18 +94,10 @@ fn decode_translucent(p: [u8; 4]) -> [f32; 4] {
 /// the result is finite, in `[0, 1]`, and no channel exceeds alpha.
 #[inline]
 pub fn finish(v: [f32; 4], output: Output) -> [f32; 4] {
-    let a = if v[3].is_nan() {
-        0.0
-    } else {
-        v[3].clamp(0.0, 1.0)
-    };
+    let a = bound(v[3], 1.0);
     let mut out = [0.0, 0.0, 0.0, a];
     for k in 0..3 {
-        let c = if v[k].is_nan() {
-            0.0
-        } else {
-            v[k].clamp(0.0, a)
-        };
+        let c = bound(v[k], a);
         out[k] = match output {
             Output::Linear => c,
             Output::Encoded if a > 0.0 => {
@@ -115,6 +107,15 @@ pub fn finish(v: [f32; 4], output: Output) -> [f32; 4] {
         };
     }
     out
+}
+
+/// `x` in `[0, hi]` (`hi ≥ 0`), with NaN and −0 as +0: two comparisons,
+/// which compile to one `max` and one `min` each (no NaN fix-ups: the
+/// comparison's outcome for NaN is the answer wanted).
+#[inline(always)]
+pub fn bound(x: f32, hi: f32) -> f32 {
+    let x = if x > 0.0 { x } else { 0.0 };
+    if x < hi { x } else { hi }
 }
 
 const fn decode_table() -> [f32; 256] {
@@ -220,6 +221,14 @@ mod tests {
             for k in 0..4 {
                 prop_assert!((back[k] * 255.0 - p[k] as f32).abs() < 0.01, "{:?} -> {:?} -> {:?}", p, lin, back);
             }
+        }
+
+        #[test]
+        fn bound_is_the_clamp(x in prop::num::f32::ANY, hi in 0.0f32..=1.0) {
+            let want = if x.is_nan() { 0.0 } else { x.clamp(0.0, hi) };
+            // The same value, and +0 where the clamp keeps −0.
+            prop_assert_eq!(bound(x, hi), want);
+            prop_assert!(bound(x, hi).is_sign_positive());
         }
 
         #[test]

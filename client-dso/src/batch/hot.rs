@@ -160,10 +160,12 @@ fn read_bilinear_in(hot: &Held<'_>, level: u32, center: [f64; 2], k: usize) -> O
     let top = t.texels.get(at..at + 8)?;
     let bottom = t.texels.get(below..below + 8)?;
     let px = |s: &[u8], k: usize| [s[k], s[k + 1], s[k + 2], s[k + 3]];
+    // The weights are in [0, 1] already (x − floor(x) where `floor` is
+    // exact): the clamp `bilinear::prepare` applies changes nothing here.
     Some(bilinear::blend(
         [px(top, 0), px(top, 4), px(bottom, 0), px(bottom, 4)],
-        frac[0].clamp(0.0, 1.0) as f32,
-        frac[1].clamp(0.0, 1.0) as f32,
+        frac[0] as f32,
+        frac[1] as f32,
     ))
 }
 
@@ -388,12 +390,8 @@ fn finish(value: [f32; 4], output: Output) -> [f32; 4] {
 /// [`colour::finish`] for linear output, inlined into the loop.
 #[inline(always)]
 fn finish_linear(v: [f32; 4]) -> [f32; 4] {
-    let a = if v[3].is_nan() {
-        0.0
-    } else {
-        v[3].clamp(0.0, 1.0)
-    };
-    let c = |x: f32| if x.is_nan() { 0.0 } else { x.clamp(0.0, a) };
+    let a = colour::bound(v[3], 1.0);
+    let c = |x: f32| colour::bound(x, a);
     [c(v[0]), c(v[1]), c(v[2]), a]
 }
 
