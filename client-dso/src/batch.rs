@@ -645,6 +645,7 @@ impl BatchTiles {
             scale: layout.scale(hot.level),
             origin: [hot.ox as f64, hot.oy as f64],
             side: layout.tile_side() as usize,
+            side_f64: layout.tile_side() as f64,
             texels: &tile.texels[..],
         })
     }

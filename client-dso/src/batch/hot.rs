@@ -40,6 +40,9 @@ pub(super) struct HotTexels<'a> {
     pub scale: [f64; 2],
     pub origin: [f64; 2],
     pub side: usize,
+    /// `side` as a float (a conversion from usize costs several
+    /// instructions per lookup).
+    pub side_f64: f64,
     pub texels: &'a [u8],
 }
 
@@ -60,7 +63,7 @@ impl HotTexels<'_> {
     fn locate(&self, xy: [f64; 2], n: f64) -> Option<(usize, [f64; 2])> {
         let f = [floor(xy[0]), floor(xy[1])];
         let d = [f[0] - self.origin[0], f[1] - self.origin[1]];
-        let limit = self.side as f64 - (n - 1.0);
+        let limit = self.side_f64 - (n - 1.0);
         let inside = (xy[0].abs() < FLOOR_LIMIT)
             & (xy[1].abs() < FLOOR_LIMIT)
             & (d[0] >= 0.0)
@@ -72,7 +75,7 @@ impl HotTexels<'_> {
         }
         // An integer below 2^52 is the low bits of itself plus 2^52 (no
         // saturating conversion).
-        let texel = d[1] * self.side as f64 + d[0];
+        let texel = d[1] * self.side_f64 + d[0];
         let at = ((texel + TWO_52).to_bits() - TWO_52.to_bits()) as usize * 4;
         Some((at, [xy[0] - f[0], xy[1] - f[1]]))
     }
