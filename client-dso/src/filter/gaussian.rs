@@ -43,9 +43,12 @@ pub(crate) fn ellipse(fp: &Footprint, layout: &Pyramid) -> Ellipse {
     let mut p = 0.25 * (a[0] * a[0] + b[0] * b[0]);
     let mut q = 0.25 * (a[0] * a[1] + b[0] * b[1]);
     let mut r = 0.25 * (a[1] * a[1] + b[1] * b[1]);
-    let mean = 0.5 * (p + r);
-    let spread = (0.25 * (p - r) * (p - r) + q * q).sqrt();
-    let (big, small) = (mean + spread, (mean - spread).max(0.0));
+    let eigenvalues = |p: f64, q: f64, r: f64| {
+        let mean = 0.5 * (p + r);
+        let spread = (0.25 * (p - r) * (p - r) + q * q).sqrt();
+        (mean + spread, (mean - spread).max(0.0))
+    };
+    let (mut big, mut small) = eigenvalues(p, q, r);
     let floor = big / (fp.max_anisotropy * fp.max_anisotropy);
     if small < floor && big > small {
         // Raise the small eigenvalue along its eigenvector: Σ += k (λ₁I − Σ).
@@ -53,14 +56,10 @@ pub(crate) fn ellipse(fp: &Footprint, layout: &Pyramid) -> Ellipse {
         p += k * (big - p);
         q -= k * q;
         r += k * (big - r);
+        (big, small) = eigenvalues(p, q, r);
     }
     // Raise the eigenvalues to the reconstruction's: all of Σ when the
     // larger is below it, else the smaller along its eigenvector.
-    let (big, small) = {
-        let mean = 0.5 * (p + r);
-        let spread = (0.25 * (p - r) * (p - r) + q * q).sqrt();
-        (mean + spread, (mean - spread).max(0.0))
-    };
     if !(big >= RECONSTRUCTION) {
         (p, q, r) = (RECONSTRUCTION, 0.0, RECONSTRUCTION);
     } else if small < RECONSTRUCTION && big > small {
