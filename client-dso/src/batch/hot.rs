@@ -509,6 +509,54 @@ mod tests {
         Ok(())
     }
 
+    /// A tile of another texture, to fill the L1 with.
+    fn filler(layout: &Layout, x: u64) -> Arc<Tile> {
+        Arc::new(Tile {
+            key: TileKey {
+                texture: 99,
+                level: 0,
+                x,
+                y: 0,
+            },
+            side: layout.tile_side(),
+            texels: vec![0u8; layout.tile_bytes()].into(),
+        })
+    }
+
+    /// Runs `quads` again after `first`: it fetches nothing, reads the same
+    /// tiles, and counts each as a hit (kept tiles, not L1 look-ups).
+    fn again_from_kept_tiles(
+        first: &batch::Outcome,
+        cache: &TileCache,
+        run: impl FnOnce() -> batch::Outcome,
+    ) {
+        let before = cache.stats();
+        let again = run();
+        let after = cache.stats();
+        assert_eq!((again.fetched, again.tiles), (0, first.tiles));
+        assert_eq!(
+            after.hits - before.hits,
+            again.tiles as u64,
+            "each kept tile is a hit"
+        );
+        assert_eq!(after.misses, before.misses);
+    }
+
+    /// Evicts `key` from the (64-tile) L1; `next` is the thread's next batch,
+    /// which lets go of what the thread kept, and the L1 stops counting it
+    /// at its next insert.
+    fn evicted_then_let_go(cache: &TileCache, layout: &Layout, key: &TileKey, next: impl FnOnce()) {
+        let weak = Arc::downgrade(&cache.get(key).unwrap());
+        for x in 0..200 {
+            cache.insert(filler(layout, x));
+        }
+        assert!(cache.get(key).is_none(), "evicted from the L1");
+        assert!(weak.upgrade().is_some(), "still held by the thread");
+        next();
+        cache.insert(filler(layout, 1000));
+        assert!(weak.upgrade().is_none(), "let go");
+    }
+
     /// A thread keeps the tiles of its last batch for the next on the same
     /// texture (hits, not L1 look-ups), and lets them go once the L1 has
     /// evicted anything.
@@ -528,43 +576,15 @@ mod tests {
         let mut out = vec![[0.0f32; 4]; quads.len()];
         let first = batch::run(&texture, &settings, &quads, &mut out, &cache, fetch).unwrap();
         assert!(first.fetched > 0);
-        let before = cache.stats();
-        let second = batch::run(&texture, &settings, &quads, &mut out, &cache, fetch).unwrap();
-        let after = cache.stats();
-        assert_eq!((second.fetched, second.tiles), (0, first.tiles));
-        assert_eq!(
-            after.hits - before.hits,
-            second.tiles as u64,
-            "each kept tile is a hit"
-        );
-        assert_eq!(after.misses, before.misses);
-
+        again_from_kept_tiles(&first, &cache, || {
+            batch::run(&texture, &settings, &quads, &mut out, &cache, fetch).unwrap()
+        });
         let key = fetched.borrow()[0];
-        let weak = Arc::downgrade(&cache.get(&key).unwrap());
-        let other = |x: u64| {
-            Arc::new(Tile {
-                key: TileKey {
-                    texture: 99,
-                    level: 0,
-                    x,
-                    y: 0,
-                },
-                side: layout.tile_side(),
-                texels: vec![0u8; layout.tile_bytes()].into(),
-            })
-        };
-        for x in 0..200 {
-            cache.insert(other(x));
-        }
-        assert!(cache.get(&key).is_none(), "evicted from the L1");
-        assert!(weak.upgrade().is_some(), "still held by the thread");
-        // The thread's next batch lets go of what it kept; the L1 stops
-        // counting it at its next insert.
         let elsewhere = grid([0.7, 0.6], 2e-3, 0.0, 1.0, 2, &[0.0]);
         let mut out = vec![[0.0f32; 4]; elsewhere.len()];
-        batch::run(&texture, &settings, &elsewhere, &mut out, &cache, fetch).unwrap();
-        cache.insert(other(1000));
-        assert!(weak.upgrade().is_none(), "let go");
+        evicted_then_let_go(&cache, &layout, &key, || {
+            batch::run(&texture, &settings, &elsewhere, &mut out, &cache, fetch).unwrap();
+        });
     }
 
     /// A thread alternating textures (a shader reading colour, then bump,
@@ -589,49 +609,20 @@ mod tests {
         let key = fetched.borrow()[0];
         assert_eq!(key.texture, colour.id);
         batch::run(&bump, &settings, &quads, &mut out, &cache, fetch).unwrap();
-        let tile = cache.get(&key).unwrap();
         assert_eq!(
-            Arc::strong_count(&tile),
+            Arc::strong_count(&cache.get(&key).unwrap()),
             3,
             "held by the L1, by the thread for the colour texture, and here"
         );
-        let before = cache.stats();
-        let again = batch::run(&colour, &settings, &quads, &mut out, &cache, fetch).unwrap();
-        let after = cache.stats();
-        assert_eq!((again.fetched, again.tiles), (0, first.tiles));
-        assert_eq!(
-            after.hits - before.hits,
-            again.tiles as u64,
-            "each kept tile is a hit"
-        );
-        assert_eq!(after.misses, before.misses);
-
-        // Evict it; a batch on the other texture lets the colour's kept
-        // tiles go too, and the L1 stops counting them at its next insert.
-        let weak = Arc::downgrade(&tile);
-        drop(tile);
-        let other = |x: u64| {
-            Arc::new(Tile {
-                key: TileKey {
-                    texture: 99,
-                    level: 0,
-                    x,
-                    y: 0,
-                },
-                side: layout.tile_side(),
-                texels: vec![0u8; layout.tile_bytes()].into(),
-            })
-        };
-        for x in 0..200 {
-            cache.insert(other(x));
-        }
-        assert!(cache.get(&key).is_none(), "evicted from the L1");
-        assert!(weak.upgrade().is_some(), "still held by the thread");
+        again_from_kept_tiles(&first, &cache, || {
+            batch::run(&colour, &settings, &quads, &mut out, &cache, fetch).unwrap()
+        });
+        // A batch on the other texture lets the colour's kept tiles go too.
         let elsewhere = grid([0.7, 0.6], 2e-3, 0.0, 1.0, 2, &[0.0]);
         let mut out = vec![[0.0f32; 4]; elsewhere.len()];
-        batch::run(&bump, &settings, &elsewhere, &mut out, &cache, fetch).unwrap();
-        cache.insert(other(1000));
-        assert!(weak.upgrade().is_none(), "let go");
+        evicted_then_let_go(&cache, &layout, &key, || {
+            batch::run(&bump, &settings, &elsewhere, &mut out, &cache, fetch).unwrap();
+        });
     }
 
     /// A case the proptest below found: trilinear lookups along the seam of

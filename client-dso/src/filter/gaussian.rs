@@ -120,15 +120,15 @@ impl Ellipse {
         for j in self.rect.y0..self.rect.y1 {
             let dy = j as f64 + 0.5 - self.center[1];
             let disc = four_ca - narrowing * dy * dy;
-            if !(disc > 0.0) {
-                continue;
-            }
-            let mid = origin - cb * dy * half_inverse;
-            let half = disc.sqrt() * half_inverse;
-            let a = (mid - half).max(0.0) as i64;
-            let b = (mid + half).clamp(0.0, width) as i64;
-            if a < b {
-                f(j, x0 + a, x0 + b, dy);
+            // A row the ellipse misses (or a NaN) has no span.
+            if disc > 0.0 {
+                let mid = origin - cb * dy * half_inverse;
+                let half = disc.sqrt() * half_inverse;
+                let a = (mid - half).max(0.0) as i64;
+                let b = (mid + half).clamp(0.0, width) as i64;
+                if a < b {
+                    f(j, x0 + a, x0 + b, dy);
+                }
             }
         }
     }
@@ -257,6 +257,9 @@ static WEIGHTS: [[f64; 2]; STEPS + 1] = weights();
 /// span's ends (rounded outwards) need no test. `r²` is finite (a quadratic
 /// form of finite numbers).
 #[inline(always)]
+// `max` then `min`, not `clamp`: the same for finite numbers, fewer
+// instructions (no NaN kept).
+#[allow(clippy::manual_clamp)]
 fn weight(r2: f64) -> f64 {
     const ROUND: f64 = 6_755_399_441_055_744.0;
     let x = r2.max(0.0).min(1.0) * STEPS as f64;
