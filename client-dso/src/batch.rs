@@ -151,7 +151,10 @@ fn run_with(
     );
     if isotropic {
         // The footprints first, side by side (see `footprint::Lanes`).
-        lanes.compute(quads, texture.level0, layout.max_level(), settings.width);
+        crate::wide::vectorized(
+            #[inline(always)]
+            || lanes.compute(quads, texture.level0, layout.max_level(), settings.width),
+        );
     }
     let mut hot: [Option<Hot>; hot::SLOTS] = [None; hot::SLOTS];
     let mut planner = Planner::default();

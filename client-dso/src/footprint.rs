@@ -332,7 +332,7 @@ fn major_lod(s: &Scaled, max_level: u32) -> f64 {
 /// their centre and lod are left for [`center_and_lod`]. The same operations
 /// in the same order, so the same values; without a branch, so that the
 /// lookups of a block are computed side by side.
-#[inline]
+#[inline(always)]
 fn centers_and_lods(
     quads: &[Quad],
     level0_texels: (f64, f64),
@@ -401,6 +401,7 @@ pub(crate) struct Lanes {
 }
 
 impl Lanes {
+    #[inline(always)]
     pub(crate) fn compute(
         &mut self,
         quads: &[Quad],

@@ -9,7 +9,8 @@
 //! - [`source`], [`pyramid`]: which tile a texel rectangle is read from.
 //! - [`bitmap`]: the bitmap baseline, a mip-mapped bitmap cut into tiles.
 //! - [`cache`]: the L1, shared by threads, bounded in bytes.
-//! - [`batch`]: one grid's lookups with at most one request.
+//! - [`batch`]: one grid's lookups with at most one request; `wide`: its
+//!   side-by-side loops compiled again for AVX2, chosen at run time.
 //! - [`client`]: the connection (own runtime, deadlines, fork detection).
 //! - [`error`]: typed errors and their C status codes.
 //! - `ffi`: the C ABI, the only unsafe code.
@@ -27,6 +28,7 @@ pub mod filter;
 pub mod footprint;
 pub mod pyramid;
 pub mod source;
+mod wide;
 
 pub use client::{Client, ClientStats, Options, Texture};
 pub use colour::Output;

@@ -7,7 +7,7 @@
 //! [`Prepared::eval`](crate::filter::Prepared::eval).
 
 use crate::client::Texture;
-use crate::colour::{self, Output, decode};
+use crate::colour::{self, DECODE, Output, decode};
 use crate::filter::round::{self, floor};
 use crate::filter::{self, Settings, bilinear, gaussian};
 use crate::footprint::{self, Lanes, Quad};
@@ -272,6 +272,27 @@ pub(super) fn run<const KIND: u8>(
     lanes: &Lanes,
     from: usize,
 ) -> (usize, usize) {
+    if KIND == GAUSSIAN {
+        // Its loops are short rows: wider vectors gain it nothing.
+        return run_in::<KIND>(hot, texture, settings, quads, out, lanes, from);
+    }
+    crate::wide::vectorized(
+        #[inline(always)]
+        || run_in::<KIND>(hot, texture, settings, quads, out, lanes, from),
+    )
+}
+
+/// [`run`]'s body, inlined into the build of it [`crate::wide`] picks.
+#[inline(always)]
+fn run_in<const KIND: u8>(
+    hot: &Held<'_>,
+    texture: &Texture,
+    settings: &Settings,
+    quads: &[Quad],
+    out: &mut [[f32; 4]],
+    lanes: &Lanes,
+    from: usize,
+) -> (usize, usize) {
     let (quads, out) = (&quads[from..], &mut out[from..]);
     let mut nonfinite = 0;
     let mut record = |done: usize, step: Step, out: &mut [f32; 4]| match step {
@@ -294,19 +315,232 @@ pub(super) fn run<const KIND: u8>(
         }
         return (quads.len(), nonfinite);
     }
-    let lanes = lanes.center[from..]
-        .iter()
-        .zip(&lanes.lod[from..])
-        .zip(&lanes.common[from..]);
-    for (done, ((q, out), ((&center, &lod), &common))) in
-        quads.iter().zip(out.iter_mut()).zip(lanes).enumerate()
-    {
-        let step = isotropic::<KIND>(hot, texture, settings, q, (center, lod, common));
-        if let Some(done) = record(done, step, out) {
-            return (done, nonfinite);
+    let (center, lod, common) = (
+        &lanes.center[from..],
+        &lanes.lod[from..],
+        &lanes.common[from..],
+    );
+    let mut done = 0;
+    while done < quads.len() {
+        // A whole block side by side when it can be; else its lookups one
+        // by one, until one's texels lie elsewhere.
+        let end = done + BLOCK;
+        if KIND != POINT
+            && let (Some(c), Some(l), Some(k), Some(o)) = (
+                center[done..].first_chunk(),
+                lod[done..].first_chunk(),
+                common[done..].first_chunk(),
+                out[done..].first_chunk_mut::<BLOCK>(),
+            )
+            && isotropic_block::<KIND>(hot, settings.output, c, l, k, o)
+        {
+            done = end;
+            continue;
         }
+        for at in done..end.min(quads.len()) {
+            let lane = (center[at], lod[at], common[at]);
+            let step = isotropic::<KIND>(hot, texture, settings, &quads[at], lane);
+            if let Some(done) = record(at, step, &mut out[at]) {
+                return (done, nonfinite);
+            }
+        }
+        done = end;
     }
     (quads.len(), nonfinite)
+}
+
+/// Lookups filtered side by side by [`isotropic_block`].
+const BLOCK: usize = 8;
+
+/// [`lookup`] and [`finish`] of [`BLOCK`] bilinear or trilinear lookups at
+/// once, when every one is `common` and reads the same level (the same
+/// pair), from hot tiles: each stage a loop over the lookups, which the
+/// compiler turns into vector instructions. Returns whether it wrote `out`
+/// (else it left it alone).
+#[inline(always)]
+fn isotropic_block<const KIND: u8>(
+    hot: &Held<'_>,
+    output: Output,
+    center: &[[f64; 2]; BLOCK],
+    lod: &[f64; BLOCK],
+    common: &[bool; BLOCK],
+    out: &mut [[f32; 4]; BLOCK],
+) -> bool {
+    // `(lod + 0.5) as u32` (bilinear) or `lod as u32` (trilinear's coarser
+    // level) is `level` for every lane: lods of common lanes are finite and
+    // not negative.
+    let bias = if KIND == BILINEAR { 0.5 } else { 0.0 };
+    let level = (lod[0] + bias) as u32;
+    let (low, high) = (level as f64, level as f64 + 1.0);
+    let mut same = true;
+    for k in 0..BLOCK {
+        let l = lod[k] + bias;
+        same &= common[k] & (l >= low) & (l < high);
+    }
+    if !same {
+        return false;
+    }
+    if KIND == BILINEAR {
+        return blend_block(
+            hot,
+            level,
+            center,
+            #[inline(always)]
+            |k, value| out[k] = finish(value, output),
+        );
+    }
+    let mut coarse = [[0.0f32; 4]; BLOCK];
+    let kept = blend_block(
+        hot,
+        level,
+        center,
+        #[inline(always)]
+        |k, value| coarse[k] = value,
+    );
+    if !kept {
+        return false;
+    }
+    // The finer level's weights, as `footprint::level_pair` gives them.
+    let weight: [f32; BLOCK] = std::array::from_fn(|k| (lod[k] - low) as f32);
+    if weight.iter().all(|&w| w <= 0.0) {
+        for (out, value) in out.iter_mut().zip(coarse) {
+            *out = finish(value, output);
+        }
+        return true;
+    }
+    blend_block(
+        hot,
+        level + 1,
+        center,
+        #[inline(always)]
+        |k, fine| {
+            let value = if weight[k] > 0.0 {
+                filter::mix(coarse[k], fine, weight[k])
+            } else {
+                coarse[k]
+            };
+            out[k] = finish(value, output);
+        },
+    )
+}
+
+/// [`read_bilinear`] of [`BLOCK`] centres at `level`, each from the first
+/// hot tile of the level holding its 2 x 2 texels (the first slot's, else
+/// the second's, as [`read_bilinear`] picks): the same operations in the
+/// same order as it and [`bilinear::blend`], so the same values, handed to
+/// `emit(lane, value)`. Returns whether it did; not when a lane's texels
+/// are in neither tile (then `emit` is not called).
+#[inline(always)]
+fn blend_block(
+    hot: &Held<'_>,
+    level: u32,
+    center: &[[f64; 2]; BLOCK],
+    mut emit: impl FnMut(usize, [f32; 4]),
+) -> bool {
+    let Some(first) = held(hot, level, 0) else {
+        return false;
+    };
+    let mut f = [[0.0f64; 2]; BLOCK];
+    let (mut fx, mut fy) = ([0.0f32; BLOCK], [0.0f32; BLOCK]);
+    let mut exact = true;
+    for k in 0..BLOCK {
+        let xy = [
+            center[k][0] * first.scale[0] - 0.5,
+            center[k][1] * first.scale[1] - 0.5,
+        ];
+        f[k] = [floor(xy[0]), floor(xy[1])];
+        exact &= (xy[0].abs() < FLOOR_LIMIT) & (xy[1].abs() < FLOOR_LIMIT);
+        fx[k] = (xy[0] - f[k][0]) as f32;
+        fy[k] = (xy[1] - f[k][1]) as f32;
+    }
+    if !exact {
+        return false;
+    }
+    // Where each lane's first texel is in `t`, if its 2 x 2 are there
+    // (wrapping: a lane outside is not read).
+    let place = |t: &HotTexels<'_>, k: usize| {
+        let limit = t.side_f64 - 1.0;
+        let d = [f[k][0] - t.origin[0], f[k][1] - t.origin[1]];
+        let inside = (d[0] >= 0.0) & (d[0] < limit) & (d[1] >= 0.0) & (d[1] < limit);
+        let texel = d[1] * t.side_f64 + d[0];
+        let at =
+            ((texel + TWO_52).to_bits().wrapping_sub(TWO_52.to_bits()) as usize).wrapping_mul(4);
+        (inside, at)
+    };
+    let mut at = [0usize; BLOCK];
+    let mut in_first = [false; BLOCK];
+    for k in 0..BLOCK {
+        (in_first[k], at[k]) = place(first, k);
+    }
+    let mut tiles = [first; BLOCK];
+    if in_first.contains(&false) {
+        // Across a tile border: the lanes outside the first tile from the
+        // second, as they would be one by one.
+        let Some(second) = held(hot, level, 1) else {
+            return false;
+        };
+        for k in 0..BLOCK {
+            if !in_first[k] {
+                let (inside, other) = place(second, k);
+                if !inside {
+                    return false;
+                }
+                (tiles[k], at[k]) = (second, other);
+            }
+        }
+    }
+    // Decoded colour channels by channel, corner and lane; alpha ANDed over
+    // the corners.
+    let mut decoded = [[[0.0f32; BLOCK]; 4]; 3];
+    let mut opaque = [0u8; BLOCK];
+    for k in 0..BLOCK {
+        let (t, row) = (tiles[k], tiles[k].side * 4);
+        let (Some(top), Some(bottom)) = (
+            t.texels.get(at[k]..at[k] + 8),
+            t.texels.get(at[k] + row..at[k] + row + 8),
+        ) else {
+            return false;
+        };
+        let corners = [&top[..4], &top[4..], &bottom[..4], &bottom[4..]];
+        for (n, p) in corners.iter().enumerate() {
+            for c in 0..3 {
+                decoded[c][n][k] = DECODE[p[c] as usize];
+            }
+        }
+        opaque[k] = top[3] & top[7] & bottom[3] & bottom[7];
+    }
+    let lerp = |x: f32, y: f32, w: f32| x + (y - x) * w;
+    let mut rgb = [[0.0f32; BLOCK]; 3];
+    for (c, d) in decoded.iter().enumerate() {
+        for k in 0..BLOCK {
+            rgb[c][k] = lerp(
+                lerp(d[0][k], d[1][k], fx[k]),
+                lerp(d[2][k], d[3][k], fx[k]),
+                fy[k],
+            );
+        }
+    }
+    for k in 0..BLOCK {
+        let value = if opaque[k] == 255 {
+            [rgb[0][k], rgb[1][k], rgb[2][k], 1.0]
+        } else {
+            translucent(tiles[k], at[k], fx[k], fy[k])
+        };
+        emit(k, value);
+    }
+    true
+}
+
+/// [`bilinear::blend`] of the 2 x 2 texels from byte `at` of `t`, which
+/// [`blend_block`] found there.
+#[cold]
+fn translucent(t: &HotTexels<'_>, at: usize, fx: f32, fy: f32) -> [f32; 4] {
+    let row = t.side * 4;
+    let px = |at: usize| match t.texels.get(at..at + 4) {
+        Some(p) => [p[0], p[1], p[2], p[3]],
+        None => [0; 4],
+    };
+    bilinear::blend([px(at), px(at + 4), px(at + row), px(at + row + 4)], fx, fy)
 }
 
 /// [`run`] for the one lookup at `index`.
@@ -658,6 +892,7 @@ mod tests {
             holes in prop::collection::vec(0usize..400, 0..3), scatter in prop::bool::ANY,
             width in prop::sample::select(vec![1.0, 0.5, 3.0, -1.0, f64::NAN]),
             anisotropy in prop::sample::select(vec![32.0, 1.0, 4.5, 64.0]),
+            baseline in prop::bool::ANY,
         ) {
             let layout = world([WRAPS[wu], WRAPS[wv]]);
             let filter = [Filter::Point, Filter::Bilinear, Filter::Trilinear, Filter::Gaussian][f];
@@ -677,7 +912,11 @@ mod tests {
             }
             settings.width = width;
             settings.max_anisotropy = anisotropy;
-            same_as_alone(layout, &settings, &quads)?;
+            // The vector loops as built, too (a CPU without AVX2).
+            crate::wide::BASELINE.set(baseline);
+            let same = same_as_alone(layout, &settings, &quads);
+            crate::wide::BASELINE.set(false);
+            same?;
         }
 
         /// The same far from the texture, at the deepest level and across
@@ -687,12 +926,16 @@ mod tests {
             log_u in -12.0f64..6.0, negative in prop::bool::ANY, v in -2.0f64..3.0,
             log_size in -14.0f64..1.0, angle in 0.0f64..std::f64::consts::TAU,
             log_stretch in 0.0f64..6.0, f in 0usize..4, wu in 0usize..3, wv in 0usize..3,
+            baseline in prop::bool::ANY,
         ) {
             let layout = world([WRAPS[wu], WRAPS[wv]]);
             let filter = [Filter::Point, Filter::Bilinear, Filter::Trilinear, Filter::Gaussian][f];
             let u = if negative { -1.0 } else { 1.0 } * 10f64.powf(log_u);
             let quads = grid([u, v], 10f64.powf(log_size), angle, log_stretch.exp2(), 8, &[0.0]);
-            same_as_alone(layout, &Settings::new(filter), &quads)?;
+            crate::wide::BASELINE.set(baseline);
+            let same = same_as_alone(layout, &Settings::new(filter), &quads);
+            crate::wide::BASELINE.set(false);
+            same?;
         }
 
         #[test]
