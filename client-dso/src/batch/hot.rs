@@ -325,14 +325,12 @@ fn run_in<const KIND: u8>(
         // A whole block side by side when it can be; else its lookups one
         // by one, until one's texels lie elsewhere.
         let end = done + BLOCK;
-        if KIND != POINT
-            && let (Some(c), Some(l), Some(k), Some(o)) = (
-                center[done..].first_chunk(),
-                lod[done..].first_chunk(),
-                common[done..].first_chunk(),
-                out[done..].first_chunk_mut::<BLOCK>(),
-            )
-            && isotropic_block::<KIND>(hot, settings.output, c, l, k, o)
+        if let (Some(c), Some(l), Some(k), Some(o)) = (
+            center[done..].first_chunk(),
+            lod[done..].first_chunk(),
+            common[done..].first_chunk(),
+            out[done..].first_chunk_mut::<BLOCK>(),
+        ) && isotropic_block::<KIND>(hot, settings.output, c, l, k, o)
         {
             done = end;
             continue;
@@ -352,7 +350,7 @@ fn run_in<const KIND: u8>(
 /// Lookups filtered side by side by [`isotropic_block`].
 const BLOCK: usize = 8;
 
-/// [`lookup`] and [`finish`] of [`BLOCK`] bilinear or trilinear lookups at
+/// [`lookup`] and [`finish`] of [`BLOCK`] point, bilinear or trilinear lookups at
 /// once, when every one is `common` and reads the same level (the same
 /// pair), from hot tiles: each stage a loop over the lookups, which the
 /// compiler turns into vector instructions. Returns whether it wrote `out`
@@ -369,7 +367,7 @@ fn isotropic_block<const KIND: u8>(
     // `(lod + 0.5) as u32` (bilinear) or `lod as u32` (trilinear's coarser
     // level) is `level` for every lane: lods of common lanes are finite and
     // not negative.
-    let bias = if KIND == BILINEAR { 0.5 } else { 0.0 };
+    let bias = if KIND == TRILINEAR { 0.0 } else { 0.5 };
     let level = (lod[0] + bias) as u32;
     let (low, high) = (level as f64, level as f64 + 1.0);
     let mut same = true;
@@ -379,6 +377,15 @@ fn isotropic_block<const KIND: u8>(
     }
     if !same {
         return false;
+    }
+    if KIND == POINT {
+        return point_block(
+            hot,
+            level,
+            center,
+            #[inline(always)]
+            |k, value| out[k] = finish(value, output),
+        );
     }
     if KIND == BILINEAR {
         return blend_block(
@@ -424,29 +431,36 @@ fn isotropic_block<const KIND: u8>(
     )
 }
 
-/// [`read_bilinear`] of [`BLOCK`] centres at `level`, each from the first
-/// hot tile of the level holding its 2 x 2 texels (the first slot's, else
-/// the second's, as [`read_bilinear`] picks): the same operations in the
-/// same order as it and [`bilinear::blend`], so the same values, handed to
-/// `emit(lane, value)`. Returns whether it did; not when a lane's texels
-/// are in neither tile (then `emit` is not called).
+/// Where [`BLOCK`] lookups read `n x n` texels (`n` 1 or 2) from
+/// `floor(center · scale − offset)` at one level: for each lane the tile (the
+/// level's first hot tile holding them, else its second, as [`read_point`]
+/// and [`read_bilinear`] pick), the byte of its first texel there, and the
+/// fractional parts.
+struct Located<'h, 'a> {
+    tiles: [&'h HotTexels<'a>; BLOCK],
+    at: [usize; BLOCK],
+    fx: [f32; BLOCK],
+    fy: [f32; BLOCK],
+}
+
+/// [`HotTexels::locate`] of [`BLOCK`] lookups side by side, handed to
+/// `read`; `None` when a lane's texels are in neither hot tile of `level`.
 #[inline(always)]
-fn blend_block(
-    hot: &Held<'_>,
+fn locate_block<'h, 'a, R>(
+    hot: &'h Held<'a>,
     level: u32,
     center: &[[f64; 2]; BLOCK],
-    mut emit: impl FnMut(usize, [f32; 4]),
-) -> bool {
-    let Some(first) = held(hot, level, 0) else {
-        return false;
-    };
+    (offset, n): (f64, f64),
+    read: impl FnOnce(&Located<'h, 'a>) -> Option<R>,
+) -> Option<R> {
+    let first = held(hot, level, 0)?;
     let mut f = [[0.0f64; 2]; BLOCK];
     let (mut fx, mut fy) = ([0.0f32; BLOCK], [0.0f32; BLOCK]);
     let mut exact = true;
     for k in 0..BLOCK {
         let xy = [
-            center[k][0] * first.scale[0] - 0.5,
-            center[k][1] * first.scale[1] - 0.5,
+            center[k][0] * first.scale[0] - offset,
+            center[k][1] * first.scale[1] - offset,
         ];
         f[k] = [floor(xy[0]), floor(xy[1])];
         exact &= (xy[0].abs() < FLOOR_LIMIT) & (xy[1].abs() < FLOOR_LIMIT);
@@ -454,12 +468,12 @@ fn blend_block(
         fy[k] = (xy[1] - f[k][1]) as f32;
     }
     if !exact {
-        return false;
+        return None;
     }
-    // Where each lane's first texel is in `t`, if its 2 x 2 are there
+    // Where each lane's first texel is in `t`, if its n x n are there
     // (wrapping: a lane outside is not read).
     let place = |t: &HotTexels<'_>, k: usize| {
-        let limit = t.side_f64 - 1.0;
+        let limit = t.side_f64 - (n - 1.0);
         let d = [f[k][0] - t.origin[0], f[k][1] - t.origin[1]];
         let inside = (d[0] >= 0.0) & (d[0] < limit) & (d[1] >= 0.0) & (d[1] < limit);
         let texel = d[1] * t.side_f64 + d[0];
@@ -476,59 +490,112 @@ fn blend_block(
     if in_first.contains(&false) {
         // Across a tile border: the lanes outside the first tile from the
         // second, as they would be one by one.
-        let Some(second) = held(hot, level, 1) else {
-            return false;
-        };
+        let second = held(hot, level, 1)?;
         for k in 0..BLOCK {
             if !in_first[k] {
                 let (inside, other) = place(second, k);
                 if !inside {
-                    return false;
+                    return None;
                 }
                 (tiles[k], at[k]) = (second, other);
             }
         }
     }
-    // Decoded colour channels by channel, corner and lane; alpha ANDed over
-    // the corners.
-    let mut decoded = [[[0.0f32; BLOCK]; 4]; 3];
-    let mut opaque = [0u8; BLOCK];
-    for k in 0..BLOCK {
-        let (t, row) = (tiles[k], tiles[k].side * 4);
-        let (Some(top), Some(bottom)) = (
-            t.texels.get(at[k]..at[k] + 8),
-            t.texels.get(at[k] + row..at[k] + row + 8),
-        ) else {
-            return false;
-        };
-        let corners = [&top[..4], &top[4..], &bottom[..4], &bottom[4..]];
-        for (n, p) in corners.iter().enumerate() {
-            for c in 0..3 {
-                decoded[c][n][k] = DECODE[p[c] as usize];
+    read(&Located { tiles, at, fx, fy })
+}
+
+/// [`read_point`] of [`BLOCK`] centres at `level`, handed to
+/// `emit(lane, value)`; whether it did (not when a lane's texel is in
+/// neither hot tile: then `emit` is not called).
+#[inline(always)]
+fn point_block(
+    hot: &Held<'_>,
+    level: u32,
+    center: &[[f64; 2]; BLOCK],
+    mut emit: impl FnMut(usize, [f32; 4]),
+) -> bool {
+    let texels = locate_block(
+        hot,
+        level,
+        center,
+        (0.0, 1.0),
+        #[inline(always)]
+        |l| {
+            let mut texels = [[0u8; 4]; BLOCK];
+            for (texel, (t, &at)) in texels.iter_mut().zip(l.tiles.iter().zip(&l.at)) {
+                let p = t.texels.get(at..at + 4)?;
+                *texel = [p[0], p[1], p[2], p[3]];
             }
-        }
-        opaque[k] = top[3] & top[7] & bottom[3] & bottom[7];
-    }
-    let lerp = |x: f32, y: f32, w: f32| x + (y - x) * w;
-    let mut rgb = [[0.0f32; BLOCK]; 3];
-    for (c, d) in decoded.iter().enumerate() {
-        for k in 0..BLOCK {
-            rgb[c][k] = lerp(
-                lerp(d[0][k], d[1][k], fx[k]),
-                lerp(d[2][k], d[3][k], fx[k]),
-                fy[k],
-            );
-        }
-    }
-    for k in 0..BLOCK {
-        let value = if opaque[k] == 255 {
-            [rgb[0][k], rgb[1][k], rgb[2][k], 1.0]
-        } else {
-            translucent(tiles[k], at[k], fx[k], fy[k])
-        };
-        emit(k, value);
+            Some(texels)
+        },
+    );
+    let Some(texels) = texels else {
+        return false;
+    };
+    for (k, p) in texels.into_iter().enumerate() {
+        emit(k, decode(p));
     }
     true
+}
+
+/// [`read_bilinear`] of [`BLOCK`] centres at `level`: the same operations in
+/// the same order as it and [`bilinear::blend`], so the same values, handed
+/// to `emit(lane, value)`; whether it did (not when a lane's texels are in
+/// neither hot tile: then `emit` is not called).
+#[inline(always)]
+fn blend_block(
+    hot: &Held<'_>,
+    level: u32,
+    center: &[[f64; 2]; BLOCK],
+    mut emit: impl FnMut(usize, [f32; 4]),
+) -> bool {
+    let read = locate_block(
+        hot,
+        level,
+        center,
+        (0.5, 2.0),
+        #[inline(always)]
+        |l| {
+            // Decoded colour channels by channel, corner and lane; alpha ANDed
+            // over the corners.
+            let mut decoded = [[[0.0f32; BLOCK]; 4]; 3];
+            let mut opaque = [0u8; BLOCK];
+            for k in 0..BLOCK {
+                let (t, at, row) = (l.tiles[k], l.at[k], l.tiles[k].side * 4);
+                let top = t.texels.get(at..at + 8)?;
+                let bottom = t.texels.get(at + row..at + row + 8)?;
+                let corners = [&top[..4], &top[4..], &bottom[..4], &bottom[4..]];
+                for (n, p) in corners.iter().enumerate() {
+                    for c in 0..3 {
+                        decoded[c][n][k] = DECODE[p[c] as usize];
+                    }
+                }
+                opaque[k] = top[3] & top[7] & bottom[3] & bottom[7];
+            }
+            let lerp = |x: f32, y: f32, w: f32| x + (y - x) * w;
+            let (fx, fy) = (&l.fx, &l.fy);
+            let mut rgb = [[0.0f32; BLOCK]; 3];
+            for (c, d) in decoded.iter().enumerate() {
+                for k in 0..BLOCK {
+                    rgb[c][k] = lerp(
+                        lerp(d[0][k], d[1][k], fx[k]),
+                        lerp(d[2][k], d[3][k], fx[k]),
+                        fy[k],
+                    );
+                }
+            }
+            for k in 0..BLOCK {
+                let value = if opaque[k] == 255 {
+                    [rgb[0][k], rgb[1][k], rgb[2][k], 1.0]
+                } else {
+                    translucent(l.tiles[k], l.at[k], fx[k], fy[k])
+                };
+                emit(k, value);
+            }
+            Some(())
+        },
+    );
+    read.is_some()
 }
 
 /// [`bilinear::blend`] of the 2 x 2 texels from byte `at` of `t`, which
