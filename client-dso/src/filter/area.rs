@@ -164,6 +164,9 @@ fn unit(i: i64, j: i64) -> TexelRect {
     }
 }
 
+// Not inlined: inlined into the batch's loop, its loops compile worse
+// (9,088 → 9,799 instructions a lookup under callgrind).
+#[inline(never)]
 pub(super) fn eval<S: TileSource + ?Sized>(
     fp: &Footprint,
     layout: &Pyramid,
