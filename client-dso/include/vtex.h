@@ -23,6 +23,10 @@
  * threads at once, except vtex_close, which must not run concurrently with
  * any other call on the same client.
  *
+ * CPU: any x86-64 (the library is built for SSE2). Where the CPU has AVX2
+ * (x86-64-v3), the lookup loops run a second build of the same code for it,
+ * chosen once at run time; the values are the same bit for bit.
+ *
  * Fork: a client is bound to the process that connected it. In a forked
  * child, every call on an inherited client fails with VTEX_ERR_FORKED (fast,
  * without touching the parent's connection); vtex_close on it in the child
