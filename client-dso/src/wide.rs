@@ -1,16 +1,17 @@
 //! The batch's side-by-side loops (footprints, then blocks of lookups) run
-//! compiled again for the widest vector instructions the CPU has, found at
-//! run time: AVX2 and its kin on x86-64 since 2013, twice the lanes of the
-//! SSE2 every x86-64 has, which the library is built for. The code is the
-//! same Rust, so the values are the same bit for bit (no fused multiply-add
-//! is formed: Rust never contracts `a * b + c`); the tests check both builds
-//! against each lookup alone.
+//! compiled again for AVX2 and its kin (x86-64-v3, in x86-64 CPUs since
+//! 2013) where the CPU has them, as found once at run time: twice the lanes
+//! of the SSE2 every x86-64 has, which the library is built for. The code
+//! is the same Rust, so the values are the same bit for bit (no fused
+//! multiply-add is formed: Rust never contracts `a * b + c`); the tests
+//! check both builds against each lookup alone.
 
 use std::sync::LazyLock;
 
 static ARCH: LazyLock<pulp::Arch> = LazyLock::new(pulp::Arch::new);
 
-/// Runs `f`, and whatever it inlines, with the CPU's vector instructions.
+/// Runs `f`, and whatever it inlines, in the AVX2 build where the CPU has
+/// it (else as built).
 #[inline(always)]
 pub(crate) fn vectorized<R>(f: impl FnOnce() -> R) -> R {
     #[cfg(test)]
