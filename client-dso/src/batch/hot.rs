@@ -62,22 +62,27 @@ impl HotTexels<'_> {
     #[inline(always)]
     fn locate(&self, xy: [f64; 2], n: f64) -> Option<(usize, [f64; 2])> {
         let f = [floor(xy[0]), floor(xy[1])];
-        let d = [f[0] - self.origin[0], f[1] - self.origin[1]];
-        let limit = self.side_f64 - (n - 1.0);
-        let inside = (xy[0].abs() < FLOOR_LIMIT)
-            & (xy[1].abs() < FLOOR_LIMIT)
-            & (d[0] >= 0.0)
-            & (d[0] < limit)
-            & (d[1] >= 0.0)
-            & (d[1] < limit);
-        if !inside {
+        let (inside, at) = self.place(f, n);
+        if !(inside & (xy[0].abs() < FLOOR_LIMIT) & (xy[1].abs() < FLOOR_LIMIT)) {
             return None;
         }
+        Some((at, [xy[0] - f[0], xy[1] - f[1]]))
+    }
+
+    /// Whether the `n x n` texels from texel `f` (integers) lie in the tile,
+    /// and the byte offset of the first; the offset is meaningless (but
+    /// computed without a panic) when they do not.
+    #[inline(always)]
+    fn place(&self, f: [f64; 2], n: f64) -> (bool, usize) {
+        let limit = self.side_f64 - (n - 1.0);
+        let d = [f[0] - self.origin[0], f[1] - self.origin[1]];
+        let inside = (d[0] >= 0.0) & (d[0] < limit) & (d[1] >= 0.0) & (d[1] < limit);
         // An integer below 2^52 is the low bits of itself plus 2^52 (no
         // saturating conversion).
         let texel = d[1] * self.side_f64 + d[0];
-        let at = ((texel + TWO_52).to_bits() - TWO_52.to_bits()) as usize * 4;
-        Some((at, [xy[0] - f[0], xy[1] - f[1]]))
+        let at =
+            ((texel + TWO_52).to_bits().wrapping_sub(TWO_52.to_bits()) as usize).wrapping_mul(4);
+        (inside, at)
     }
 }
 
@@ -470,17 +475,7 @@ fn locate_block<'h, 'a, R>(
     if !exact {
         return None;
     }
-    // Where each lane's first texel is in `t`, if its n x n are there
-    // (wrapping: a lane outside is not read).
-    let place = |t: &HotTexels<'_>, k: usize| {
-        let limit = t.side_f64 - (n - 1.0);
-        let d = [f[k][0] - t.origin[0], f[k][1] - t.origin[1]];
-        let inside = (d[0] >= 0.0) & (d[0] < limit) & (d[1] >= 0.0) & (d[1] < limit);
-        let texel = d[1] * t.side_f64 + d[0];
-        let at =
-            ((texel + TWO_52).to_bits().wrapping_sub(TWO_52.to_bits()) as usize).wrapping_mul(4);
-        (inside, at)
-    };
+    let place = |t: &HotTexels<'_>, k: usize| t.place(f[k], n);
     let mut at = [0usize; BLOCK];
     let mut in_first = [false; BLOCK];
     for k in 0..BLOCK {
