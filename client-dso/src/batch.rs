@@ -12,8 +12,9 @@ use crate::cache::{MixHash, Tile, TileCache};
 use crate::client::Texture;
 use crate::colour;
 use crate::error::{Error, Result};
+use crate::filter::gaussian::Ellipses;
 use crate::filter::{Filter, Prepared, Scratch, Settings};
-use crate::footprint::{self, Footprint, Lanes, Quad};
+use crate::footprint::{self, Footprint, Quad};
 use crate::pyramid::Pyramid;
 use crate::source::{self, Plan, Planner, TileSource};
 
@@ -149,11 +150,11 @@ fn run_with(
         settings.filter,
         Filter::Point | Filter::Bilinear | Filter::Trilinear
     );
-    if isotropic {
-        // The footprints first, side by side (see `footprint::Lanes`).
+    if kind.is_some() {
+        // The footprints first, side by side (see `Lanes`).
         crate::wide::vectorized(
             #[inline(always)]
-            || lanes.compute(quads, texture.level0, layout.max_level(), settings.width),
+            || lanes.compute(quads, texture, settings),
         );
     }
     let mut hot: [Option<Hot>; hot::SLOTS] = [None; hot::SLOTS];
@@ -291,6 +292,46 @@ fn run_with(
         fetched,
         nonfinite,
     })
+}
+
+/// What a batch's footprints give its filter, computed first for all its
+/// lookups side by side (kept between batches: no allocation once warm).
+#[derive(Debug, Default)]
+pub(crate) struct Lanes {
+    /// Point, bilinear, trilinear: [`footprint::centers_and_lods`].
+    pub center: Vec<[f64; 2]>,
+    pub lod: Vec<f64>,
+    pub common: Vec<bool>,
+    /// Gaussian: each lookup's ellipse.
+    pub ellipses: Ellipses,
+}
+
+impl Lanes {
+    #[inline(always)]
+    fn compute(&mut self, quads: &[Quad], texture: &Texture, settings: &Settings) {
+        let layout = &texture.pyramid;
+        if settings.filter == Filter::Gaussian {
+            let max_anisotropy = settings.max_anisotropy;
+            return self.ellipses.compute(
+                quads,
+                texture.level0,
+                layout,
+                max_anisotropy,
+                settings.width,
+            );
+        }
+        let n = quads.len();
+        self.center.resize(n, [0.0; 2]);
+        self.lod.resize(n, 0.0);
+        self.common.resize(n, false);
+        footprint::centers_and_lods(
+            quads,
+            texture.level0,
+            layout.max_level(),
+            settings.width,
+            (&mut self.center, &mut self.lod, &mut self.common),
+        );
+    }
 }
 
 /// Lookups of a batch through the general path after which, if they are

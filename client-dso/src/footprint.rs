@@ -151,7 +151,9 @@ fn level_and_probes_from(
     let max_anisotropy = anisotropy_cap(max_anisotropy);
     let (la, lb) = (length_from(a_texels0, sa), length_from(b_texels0, sb));
     let major = la.max(lb);
-    if !major.is_finite() || major <= 0.0 {
+    // Not in (0, ∞), NaN included; comparisons, not `is_finite`, which
+    // compiles to a longer integer test.
+    if !(major > 0.0 && major < f64::INFINITY) {
         return (max_level, 1);
     }
     let width = cross(a_texels0, b_texels0).abs() / major;
@@ -333,7 +335,7 @@ fn major_lod(s: &Scaled, max_level: u32) -> f64 {
 /// in the same order, so the same values; without a branch, so that the
 /// lookups of a block are computed side by side.
 #[inline(always)]
-fn centers_and_lods(
+pub(crate) fn centers_and_lods(
     quads: &[Quad],
     level0_texels: (f64, f64),
     max_level: u32,
@@ -391,36 +393,60 @@ fn centers_and_lods(
     }
 }
 
-/// [`centers_and_lods`] of a batch (kept between batches: no allocation once
-/// warm).
-#[derive(Debug, Default)]
-pub(crate) struct Lanes {
-    pub center: Vec<[f64; 2]>,
-    pub lod: Vec<f64>,
-    pub common: Vec<bool>,
-}
-
-impl Lanes {
-    #[inline(always)]
-    pub(crate) fn compute(
-        &mut self,
-        quads: &[Quad],
-        level0_texels: (f64, f64),
-        max_level: u32,
-        width: f64,
-    ) {
-        let n = quads.len();
-        self.center.resize(n, [0.0; 2]);
-        self.lod.resize(n, 0.0);
-        self.common.resize(n, false);
-        centers_and_lods(
-            quads,
-            level0_texels,
-            max_level,
-            width,
-            (&mut self.center, &mut self.lod, &mut self.common),
-        );
-    }
+/// What [`footprint_for`] with `area` gives an anisotropic filter of one
+/// quad (centre, major and minor axes, level), for the common case only, as
+/// [`centers_and_lods`] for the isotropic ones: a quad whose arithmetic would
+/// leave it (a corner not finite, an axis longer than [`MAX_EXTENT`], an axis
+/// of zero or subnormal length in texels) is not `common` (the last value),
+/// and its footprint is left for [`footprint_for`]. The same operations in
+/// the same order, so the same values; without a branch, so that lookups are
+/// computed side by side. `max_anisotropy` is an [`anisotropy_cap`].
+#[inline(always)]
+pub(crate) fn area_lane(
+    quad: &Quad,
+    level0_texels: (f64, f64),
+    max_level: u32,
+    max_anisotropy: f64,
+    width: f64,
+) -> ([f64; 2], [f64; 2], [f64; 2], u32, bool) {
+    let width = if width.is_finite() && width >= 0.0 {
+        width
+    } else {
+        1.0
+    };
+    let (w, h) = level0_texels;
+    let limit = MAX_EXTENT * MAX_EXTENT;
+    let [p0, p1, p2, p3] = *quad;
+    let c = [
+        0.25 * (p0[0] + p1[0] + p2[0] + p3[0]),
+        0.25 * (p0[1] + p1[1] + p2[1] + p3[1]),
+    ];
+    // `scaled` multiplies by a width of 1 or not at all: the same numbers.
+    let a = [
+        0.5 * ((p1[0] - p0[0]) + (p2[0] - p3[0])) * width,
+        0.5 * ((p1[1] - p0[1]) + (p2[1] - p3[1])) * width,
+    ];
+    let b = [
+        0.5 * ((p3[0] - p0[0]) + (p2[0] - p1[0])) * width,
+        0.5 * ((p3[1] - p0[1]) + (p2[1] - p1[1])) * width,
+    ];
+    let finite = all_finite([c[0], c[1], a[0], a[1], b[0], b[1]]);
+    let at = [a[0] * w, a[1] * h];
+    let bt = [b[0] * w, b[1] * h];
+    let (la, lb) = (squared(at), squared(bt));
+    let normal = |x: f64| (f64::MIN_POSITIVE..=f64::MAX).contains(&x);
+    let common = finite & (squared(a) <= limit) & (squared(b) <= limit) & normal(la) & normal(lb);
+    let (major, minor) = if la >= lb { (a, b) } else { (b, a) };
+    // `level_and_probes_from` where both lengths are roots and the widened
+    // minor extent is a positive normal number (at least the major's / 64).
+    let length = la.sqrt().max(lb.sqrt());
+    let extent = (cross(at, bt).abs() / length).max(length / max_anisotropy);
+    let level = (1023 - ((extent.to_bits() >> 52) & 0x7ff) as i64).clamp(0, max_level as i64);
+    let center = [
+        c[0].clamp(-CENTER_LIMIT, CENTER_LIMIT),
+        c[1].clamp(-CENTER_LIMIT, CENTER_LIMIT),
+    ];
+    (center, major, minor, level as u32, common)
 }
 
 /// A quad's centre and axes after the width multiplier and [`bounded`], in
@@ -474,7 +500,7 @@ fn squared(v: [f64; 2]) -> f64 {
 /// [`length`] of `v` given `squared(v)`.
 #[inline(always)]
 fn length_from(v: [f64; 2], squared: f64) -> f64 {
-    if squared.is_finite() && squared >= f64::MIN_POSITIVE {
+    if (f64::MIN_POSITIVE..=f64::MAX).contains(&squared) {
         squared.sqrt()
     } else {
         // Overflow or underflow of the squares.

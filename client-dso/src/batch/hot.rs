@@ -6,11 +6,12 @@
 //! arithmetic is the filters' own, so the values are the same as through
 //! [`Prepared::eval`](crate::filter::Prepared::eval).
 
+use super::Lanes;
 use crate::client::Texture;
 use crate::colour::{self, DECODE, Output, decode};
 use crate::filter::round::{self, floor};
 use crate::filter::{self, Settings, bilinear, gaussian};
-use crate::footprint::{self, Lanes, Quad};
+use crate::footprint::{self, Quad};
 use vtex_proto::tiling::{Layout, TexelRect};
 
 pub(super) const POINT: u8 = 0;
@@ -314,7 +315,8 @@ fn run_in<const KIND: u8>(
     };
     if KIND == GAUSSIAN {
         for (done, (q, out)) in quads.iter().zip(out.iter_mut()).enumerate() {
-            if let Some(done) = record(done, gaussian(hot, texture, settings, q), out) {
+            let e = lanes.ellipses.get(from + done);
+            if let Some(done) = record(done, gaussian(hot, texture, settings, q, e), out) {
                 return (done, nonfinite);
             }
         }
@@ -616,7 +618,7 @@ pub(super) fn one<const KIND: u8>(
     index: usize,
 ) -> Step {
     if KIND == GAUSSIAN {
-        return gaussian(hot, texture, settings, quad);
+        return gaussian(hot, texture, settings, quad, lanes.ellipses.get(index));
     }
     let lane = (lanes.center[index], lanes.lod[index], lanes.common[index]);
     isotropic::<KIND>(hot, texture, settings, quad, lane)
@@ -650,20 +652,31 @@ fn isotropic<const KIND: u8>(
     }
 }
 
+/// A gaussian lookup, given its ellipse when its footprint was common (see
+/// [`Lanes`]).
 #[inline(always)]
-fn gaussian(hot: &Held<'_>, texture: &Texture, settings: &Settings, q: &Quad) -> Step {
+fn gaussian(
+    hot: &Held<'_>,
+    texture: &Texture,
+    settings: &Settings,
+    q: &Quad,
+    common: Option<&gaussian::Ellipse>,
+) -> Step {
     let layout = &texture.pyramid;
-    let Some(fp) = footprint::footprint_for(
+    let e = if let Some(e) = common {
+        *e
+    } else if let Some(fp) = footprint::footprint_for(
         q,
         texture.level0,
         layout.max_level(),
         settings.max_anisotropy,
         settings.width,
         true,
-    ) else {
+    ) {
+        gaussian::ellipse(&fp, layout)
+    } else {
         return Step::NonFinite;
     };
-    let e = gaussian::ellipse(&fp, layout);
     let (level, rect) = e.reads();
     let Some(t) = (0..2).find_map(|k| held(hot, level, k).filter(|t| t.holds(rect))) else {
         return Step::Elsewhere;

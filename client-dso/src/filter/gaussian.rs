@@ -13,10 +13,10 @@
 
 use super::texels;
 use crate::colour::decode;
-use crate::footprint::Footprint;
+use crate::footprint::{self, Footprint, Quad};
 use crate::pyramid::Pyramid;
 use crate::source::{self, Plan, TileSource, Window};
-use vtex_proto::tiling::{Layout, TexelRect};
+use vtex_proto::tiling::{Layout, MAX_LEVEL_LIMIT, TexelRect};
 
 /// Smallest variance (texel²) along any axis: the reconstruction's radius.
 const RECONSTRUCTION: f64 = 1.0;
@@ -39,57 +39,155 @@ pub(crate) fn ellipse(fp: &Footprint, layout: &Pyramid) -> Ellipse {
     let center = texels(layout, level, fp.center);
     let a = texels(layout, level, fp.major);
     let b = texels(layout, level, fp.minor);
+    let (conic, [hx, hy]) = conic(a, b, fp.max_anisotropy);
+    Ellipse {
+        level,
+        center,
+        conic,
+        rect: bounds(center, [hx, hy], index),
+    }
+}
+
+/// The conic of the ellipse of half-axes `a/2`, `b/2` (texels) with its
+/// eigenvalues raised as [`Ellipse`] says, and its bounding box's
+/// half-extents `(√Σxx, √Σyy)`. Without branches (both sides of each choice
+/// are computed, then one is taken), so that [`Ellipses::compute`] runs
+/// lookups side by side.
+#[inline(always)]
+fn conic(a: [f64; 2], b: [f64; 2], max_anisotropy: f64) -> ([f64; 3], [f64; 2]) {
     // Σ = J Jᵀ with half-axes.
-    let mut p = 0.25 * (a[0] * a[0] + b[0] * b[0]);
-    let mut q = 0.25 * (a[0] * a[1] + b[0] * b[1]);
-    let mut r = 0.25 * (a[1] * a[1] + b[1] * b[1]);
-    let eigenvalues = |p: f64, q: f64, r: f64| {
+    let p = 0.25 * (a[0] * a[0] + b[0] * b[0]);
+    let q = 0.25 * (a[0] * a[1] + b[0] * b[1]);
+    let r = 0.25 * (a[1] * a[1] + b[1] * b[1]);
+    let eigenvalues = |(p, q, r): (f64, f64, f64)| {
         let mean = 0.5 * (p + r);
         let spread = (0.25 * (p - r) * (p - r) + q * q).sqrt();
         (mean + spread, (mean - spread).max(0.0))
     };
-    let (mut big, mut small) = eigenvalues(p, q, r);
-    let floor = big / (fp.max_anisotropy * fp.max_anisotropy);
-    if small < floor && big > small {
-        // Raise the small eigenvalue along its eigenvector: Σ += k (λ₁I − Σ).
-        let k = (floor - small) / (big - small);
-        p += k * (big - p);
-        q -= k * q;
-        r += k * (big - r);
-        (big, small) = eigenvalues(p, q, r);
-    }
+    // Raises the small eigenvalue to `to` along its eigenvector:
+    // Σ += k (λ₁I − Σ).
+    let raise = |(p, q, r): (f64, f64, f64), (big, small): (f64, f64), to: f64| {
+        let k = (to - small) / (big - small);
+        (p + k * (big - p), q - k * q, r + k * (big - r))
+    };
+    let sigma = (p, q, r);
+    let (big, small) = eigenvalues(sigma);
+    let floor = big / (max_anisotropy * max_anisotropy);
+    let capped = raise(sigma, (big, small), floor);
+    let capping = small < floor && big > small;
+    let sigma = if capping { capped } else { sigma };
+    let (big, small) = if capping {
+        eigenvalues(capped)
+    } else {
+        (big, small)
+    };
     // Raise the eigenvalues to the reconstruction's: all of Σ when the
     // larger is below it, else the smaller along its eigenvector.
-    if !(big >= RECONSTRUCTION) {
-        (p, q, r) = (RECONSTRUCTION, 0.0, RECONSTRUCTION);
+    let widened = raise(sigma, (big, small), RECONSTRUCTION);
+    let (p, q, r) = if !(big >= RECONSTRUCTION) {
+        (RECONSTRUCTION, 0.0, RECONSTRUCTION)
     } else if small < RECONSTRUCTION && big > small {
-        let k = (RECONSTRUCTION - small) / (big - small);
-        p += k * (big - p);
-        q -= k * q;
-        r += k * (big - r);
-    }
+        widened
+    } else {
+        sigma
+    };
     let det = p * r - q * q;
-    let conic = if det.is_finite() && det > 0.0 {
-        let inverse = 1.0 / det;
+    let inverse = 1.0 / det;
+    let conic = if det > 0.0 && det < f64::INFINITY {
         [r * inverse, -2.0 * q * inverse, p * inverse]
     } else {
         // Not reachable for a finite footprint (det ≈ λ₁λ₂ ≥ RECONSTRUCTION²); a
         // unit disc keeps the result defined regardless.
         [1.0, 0.0, 1.0]
     };
-    // Texel centres (i + ½) within the bounding box ±(√Σxx, √Σyy).
-    let (hx, hy) = (p.sqrt(), r.sqrt());
-    let rect = TexelRect {
+    (conic, [p.sqrt(), r.sqrt()])
+}
+
+/// Texel centres (i + ½) within `center ± half`, `index` the texel index.
+#[inline(always)]
+fn bounds(center: [f64; 2], [hx, hy]: [f64; 2], index: impl Fn(f64) -> i64) -> TexelRect {
+    TexelRect {
         x0: index(center[0] - hx - 0.5),
         y0: index(center[1] - hy - 0.5),
         x1: index(center[0] + hx - 0.5).saturating_add(2),
         y1: index(center[1] + hy - 0.5).saturating_add(2),
-    };
-    Ellipse {
-        level,
-        center,
-        conic,
-        rect,
+    }
+}
+
+/// [`ellipse`] of each quad of a batch whose footprint is common (see
+/// [`footprint::area_lane`]), computed side by side: the same values (kept
+/// between batches: no allocation once warm).
+#[derive(Debug, Default)]
+pub(crate) struct Ellipses {
+    lanes: Vec<(Ellipse, bool)>,
+}
+
+impl Ellipses {
+    #[inline(always)]
+    pub(crate) fn compute(
+        &mut self,
+        quads: &[Quad],
+        level0_texels: (f64, f64),
+        layout: &Pyramid,
+        max_anisotropy: f64,
+        width: f64,
+    ) {
+        let max_anisotropy = footprint::anisotropy_cap(max_anisotropy);
+        let max_level = layout.max_level();
+        // Indexed by a level clamped to the contract's limit: no bounds check.
+        let mut scales = [[0.0f64; 2]; MAX_LEVEL_LIMIT as usize + 1];
+        for (level, scale) in scales.iter_mut().enumerate().take(max_level as usize + 1) {
+            *scale = layout.scale(level as u32);
+        }
+        let empty = Ellipse {
+            level: 0,
+            center: [0.0; 2],
+            conic: [1.0, 0.0, 1.0],
+            rect: TexelRect {
+                x0: 0,
+                y0: 0,
+                x1: 0,
+                y1: 0,
+            },
+        };
+        self.lanes.resize(quads.len(), (empty, false));
+        for (q, lane) in quads.iter().zip(self.lanes.iter_mut()) {
+            let (center, major, minor, level, common) =
+                footprint::area_lane(q, level0_texels, max_level, max_anisotropy, width);
+            let s = scales[(level as usize).min(MAX_LEVEL_LIMIT as usize)];
+            // `texels`: the level's scale.
+            let center = [center[0] * s[0], center[1] * s[1]];
+            let a = [major[0] * s[0], major[1] * s[1]];
+            let b = [minor[0] * s[0], minor[1] * s[1]];
+            let (conic, half) = conic(a, b, max_anisotropy);
+            // `index` where its arguments are small, as they are unless the
+            // level is very fine (2^40 texels) and the centre far out.
+            let small = |x: f64| x.abs() < (1u64 << 51) as f64;
+            let common = common
+                & small(center[0] - half[0] - 0.5)
+                & small(center[0] + half[0] - 0.5)
+                & small(center[1] - half[1] - 0.5)
+                & small(center[1] + half[1] - 0.5);
+            let rect = bounds(center, half, index_small);
+            *lane = (
+                Ellipse {
+                    level,
+                    center,
+                    conic,
+                    rect,
+                },
+                common,
+            );
+        }
+    }
+
+    /// The ellipse of the quad at `index`, when it was common.
+    #[inline(always)]
+    pub(crate) fn get(&self, index: usize) -> Option<&Ellipse> {
+        match self.lanes.get(index) {
+            Some((e, true)) => Some(e),
+            _ => None,
+        }
     }
 }
 
@@ -222,7 +320,7 @@ impl Ellipse {
             }
             total += row_total;
         });
-        if !(total > 0.0 && total.is_finite()) {
+        if !(total > 0.0 && total < f32::INFINITY) {
             let (i, j) = self.nearest();
             return decode(texel(i, j));
         }
@@ -235,13 +333,20 @@ impl Ellipse {
 /// then the low bits of the sum.
 #[inline(always)]
 fn index(x: f64) -> i64 {
-    const ROUND: f64 = 6_755_399_441_055_744.0;
     if x.abs() >= (1u64 << 51) as f64 || x.is_nan() {
         return Layout::texel_index(x);
     }
+    index_small(x)
+}
+
+/// [`index`] of an `x` with `|x| < 2^51` (any other `x` gives a number
+/// of no meaning, without a panic: lanes that are not common compute it too).
+#[inline(always)]
+fn index_small(x: f64) -> i64 {
+    const ROUND: f64 = 6_755_399_441_055_744.0;
     let y = x + ROUND;
-    let k = y.to_bits() as i64 - ROUND.to_bits() as i64;
-    if y - ROUND > x { k - 1 } else { k }
+    let k = (y.to_bits() as i64).wrapping_sub(ROUND.to_bits() as i64);
+    if y - ROUND > x { k.wrapping_sub(1) } else { k }
 }
 
 /// Intervals of [`WEIGHTS`] over `r² ∈ [0, 1]`.
