@@ -660,11 +660,11 @@ fn gaussian(
     texture: &Texture,
     settings: &Settings,
     q: &Quad,
-    common: Option<&gaussian::Ellipse>,
+    common: Option<gaussian::Ellipse>,
 ) -> Step {
     let layout = &texture.pyramid;
     let e = if let Some(e) = common {
-        *e
+        e
     } else if let Some(fp) = footprint::footprint_for(
         q,
         texture.level0,

@@ -12,7 +12,7 @@
 //! its widened minor axis spans one to two texels.
 
 use super::texels;
-use crate::colour::decode;
+use crate::colour::{DECODE, decode};
 use crate::footprint::{self, Footprint, Quad};
 use crate::pyramid::Pyramid;
 use crate::source::{self, Plan, TileSource, Window};
@@ -119,7 +119,13 @@ fn bounds(center: [f64; 2], [hx, hy]: [f64; 2], index: impl Fn(f64) -> i64) -> T
 /// between batches: no allocation once warm).
 #[derive(Debug, Default)]
 pub(crate) struct Ellipses {
-    lanes: Vec<(Ellipse, bool)>,
+    // One array per field, each filled in order, so that the loop filling
+    // them runs lookups side by side.
+    level: Vec<u32>,
+    center: Vec<[f64; 2]>,
+    conic: Vec<[f64; 3]>,
+    rect: Vec<[i64; 4]>,
+    common: Vec<bool>,
 }
 
 impl Ellipses {
@@ -139,19 +145,22 @@ impl Ellipses {
         for (level, scale) in scales.iter_mut().enumerate().take(max_level as usize + 1) {
             *scale = layout.scale(level as u32);
         }
-        let empty = Ellipse {
-            level: 0,
-            center: [0.0; 2],
-            conic: [1.0, 0.0, 1.0],
-            rect: TexelRect {
-                x0: 0,
-                y0: 0,
-                x1: 0,
-                y1: 0,
-            },
-        };
-        self.lanes.resize(quads.len(), (empty, false));
-        for (q, lane) in quads.iter().zip(self.lanes.iter_mut()) {
+        let n = quads.len();
+        self.level.resize(n, 0);
+        self.center.resize(n, [0.0; 2]);
+        self.conic.resize(n, [0.0; 3]);
+        self.rect.resize(n, [0; 4]);
+        self.common.resize(n, false);
+        let lanes = self
+            .level
+            .iter_mut()
+            .zip(self.center.iter_mut())
+            .zip(self.conic.iter_mut())
+            .zip(self.rect.iter_mut())
+            .zip(self.common.iter_mut());
+        for (q, ((((level_out, center_out), conic_out), rect_out), common_out)) in
+            quads.iter().zip(lanes)
+        {
             let (center, major, minor, level, common) =
                 footprint::area_lane(q, level0_texels, max_level, max_anisotropy, width);
             let s = scales[(level as usize).min(MAX_LEVEL_LIMIT as usize)];
@@ -169,25 +178,27 @@ impl Ellipses {
                 & small(center[1] - half[1] - 0.5)
                 & small(center[1] + half[1] - 0.5);
             let rect = bounds(center, half, index_small);
-            *lane = (
-                Ellipse {
-                    level,
-                    center,
-                    conic,
-                    rect,
-                },
-                common,
-            );
+            *level_out = level;
+            *center_out = center;
+            *conic_out = conic;
+            *rect_out = [rect.x0, rect.y0, rect.x1, rect.y1];
+            *common_out = common;
         }
     }
 
     /// The ellipse of the quad at `index`, when it was common.
     #[inline(always)]
-    pub(crate) fn get(&self, index: usize) -> Option<&Ellipse> {
-        match self.lanes.get(index) {
-            Some((e, true)) => Some(e),
-            _ => None,
+    pub(crate) fn get(&self, index: usize) -> Option<Ellipse> {
+        if !*self.common.get(index)? {
+            return None;
         }
+        let [x0, y0, x1, y1] = self.rect[index];
+        Some(Ellipse {
+            level: self.level[index],
+            center: self.center[index],
+            conic: self.conic[index],
+            rect: TexelRect { x0, y0, x1, y1 },
+        })
     }
 }
 
@@ -300,21 +311,9 @@ impl Ellipse {
             let dx = i0 as f64 + 0.5 - self.center[0];
             // r² along the row by differences: going from dx to dx + 1 adds
             // ca (2 dx + 1) + cb dy, which itself grows by 2 ca.
-            let mut r2 = (ca * dx + cb * dy) * dx + cc * dy * dy;
-            let mut step = ca * (2.0 * dx + 1.0) + cb * dy;
-            let bend = 2.0 * ca;
-            // The row's sums in locals, which stay in registers.
-            let (mut row_sum, mut row_total) = ([0.0f32; 4], 0.0f32);
-            for p in row(j, i0, i1) {
-                let w = weight(r2) as f32;
-                let p = decode(p);
-                for k in 0..4 {
-                    row_sum[k] += w * p[k];
-                }
-                row_total += w;
-                r2 += step;
-                step += bend;
-            }
+            let r2 = (ca * dx + cb * dy) * dx + cc * dy * dy;
+            let step = ca * (2.0 * dx + 1.0) + cb * dy;
+            let (row_sum, row_total) = weigh_row(row(j, i0, i1), (r2, step, 2.0 * ca));
             for k in 0..4 {
                 sum[k] += row_sum[k];
             }
@@ -326,6 +325,66 @@ impl Ellipse {
         }
         sum.map(|s| s / total)
     }
+}
+
+/// A row's sums (of weighted texels, of weights), `r2` the first texel's
+/// r², growing by `step`, which grows by `bend`. Opaque texels are decoded
+/// here; from the first translucent one on the row goes to
+/// [`weigh_translucent`], so that the loop holds no call (around which its
+/// sums would be kept in memory).
+#[inline(always)]
+fn weigh_row(
+    mut texels: impl Iterator<Item = [u8; 4]>,
+    (mut r2, mut step, bend): (f64, f64, f64),
+) -> ([f32; 4], f32) {
+    let (mut sum, mut total) = ([0.0f32; 4], 0.0f32);
+    while let Some(p) = texels.next() {
+        let w = weight(r2) as f32;
+        r2 += step;
+        step += bend;
+        if p[3] != 255 {
+            return weigh_translucent(p, w, texels, (r2, step, bend), (sum, total));
+        }
+        // `decode` of an opaque texel.
+        let p = [
+            DECODE[p[0] as usize],
+            DECODE[p[1] as usize],
+            DECODE[p[2] as usize],
+            1.0,
+        ];
+        for k in 0..4 {
+            sum[k] += w * p[k];
+        }
+        total += w;
+    }
+    (sum, total)
+}
+
+/// [`weigh_row`] from texel `p` (of weight `w`) on, given the sums so far.
+#[cold]
+#[inline(never)]
+fn weigh_translucent(
+    p: [u8; 4],
+    w: f32,
+    texels: impl Iterator<Item = [u8; 4]>,
+    (mut r2, mut step, bend): (f64, f64, f64),
+    (mut sum, mut total): ([f32; 4], f32),
+) -> ([f32; 4], f32) {
+    let mut add = |p: [u8; 4], w: f32| {
+        let p = decode(p);
+        for k in 0..4 {
+            sum[k] += w * p[k];
+        }
+        total += w;
+    };
+    add(p, w);
+    for p in texels {
+        let w = weight(r2) as f32;
+        r2 += step;
+        step += bend;
+        add(p, w);
+    }
+    (sum, total)
 }
 
 /// [`Layout::texel_index`], without its clamps and correction where the

@@ -356,6 +356,23 @@ fn naive_gaussian<F: Fn(u32, u64, u64) -> [u8; 4]>(
     sum.map(|v| (v / total) as f32)
 }
 
+/// [`hashed_texel`] made opaque.
+fn opaque_texel(level: u32, i: u64, j: u64) -> [u8; 4] {
+    let [r, g, b, _] = hashed_texel(level, i, j);
+    [r, g, b, 255]
+}
+
+/// [`opaque_texel`], but for about one texel in four, which is
+/// [`hashed_texel`].
+fn mostly_opaque_texel(level: u32, i: u64, j: u64) -> [u8; 4] {
+    let p = hashed_texel(level, i, j);
+    if p[0] & 3 == 0 {
+        p
+    } else {
+        opaque_texel(level, i, j)
+    }
+}
+
 fn moderate_quads() -> impl Strategy<Value = Quad> {
     quads_within(-4.5..-1.0, 0.0..4.0)
 }
@@ -368,12 +385,19 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(128))]
 
     /// Each optimised filter against its naive reference, on a texture of
-    /// random texels, in every wrap mode.
+    /// random texels (translucent, opaque, or opaque but for one in four:
+    /// the filters take opaque texels a shorter way), in every wrap mode.
     #[test]
-    fn filters_match_their_naive_references(quad in moderate_quads(), wu in 0usize..3, wv in 0usize..3) {
+    fn filters_match_their_naive_references(
+        quad in moderate_quads(),
+        wu in 0usize..3,
+        wv in 0usize..3,
+        opacity in 0usize..3,
+    ) {
         let layout = world([WRAPS[wu], WRAPS[wv]]);
         let pyramid = Pyramid::new(layout);
-        let source = Synthetic::new(layout, hashed_texel);
+        let texel: fn(u32, u64, u64) -> [u8; 4] = [hashed_texel, opaque_texel, mostly_opaque_texel][opacity];
+        let source = Synthetic::new(layout, texel);
         let fp = footprint::footprint(&quad, level0(&layout), layout.max_level(), 32.0).unwrap();
         let mut scratch = Scratch::default();
         let mut got = |f: Filter| f.prepare(&fp, &pyramid).eval(&pyramid, &source, &mut scratch);
