@@ -278,10 +278,6 @@ pub(super) fn run<const KIND: u8>(
     lanes: &Lanes,
     from: usize,
 ) -> (usize, usize) {
-    if KIND == GAUSSIAN {
-        // Its loops are short rows: wider vectors gain it nothing.
-        return run_in::<KIND>(hot, texture, settings, quads, out, lanes, from);
-    }
     crate::wide::vectorized(
         #[inline(always)]
         || run_in::<KIND>(hot, texture, settings, quads, out, lanes, from),
@@ -686,7 +682,7 @@ fn gaussian(
         let at = ((j - t.oy) as usize * t.side + (i0 - t.ox) as usize) * 4;
         let end = at + (i1 - i0) as usize * 4;
         let pixels = t.texels.get(at..end).unwrap_or(&[]);
-        pixels.as_chunks::<4>().0.iter().copied()
+        pixels.as_chunks::<4>().0.iter()
     };
     Step::Value(finish(e.weigh(row, |i, j| t.texel(i, j)), settings.output))
 }

@@ -11,6 +11,8 @@
 //! Work is bounded by the ellipse's area plus its rows, at the level where
 //! its widened minor axis spans one to two texels.
 
+use std::borrow::Borrow;
+
 use super::texels;
 use crate::colour::{DECODE, decode};
 use crate::footprint::{self, Footprint, Quad};
@@ -298,7 +300,7 @@ impl Ellipse {
     /// `i0..i1` of row `j`, `texel(i, j)` one texel (as a [`Window`] over the
     /// rectangle would).
     #[inline(always)]
-    pub(crate) fn weigh<R: Iterator<Item = [u8; 4]>>(
+    pub(crate) fn weigh<P: Borrow<[u8; 4]>, R: Iterator<Item = P>>(
         &self,
         row: impl Fn(i64, i64, i64) -> R,
         texel: impl Fn(i64, i64) -> [u8; 4],
@@ -334,16 +336,18 @@ impl Ellipse {
 /// sums would be kept in memory).
 #[inline(always)]
 fn weigh_row(
-    mut texels: impl Iterator<Item = [u8; 4]>,
+    mut texels: impl Iterator<Item = impl Borrow<[u8; 4]>>,
     (mut r2, mut step, bend): (f64, f64, f64),
 ) -> ([f32; 4], f32) {
     let (mut sum, mut total) = ([0.0f32; 4], 0.0f32);
     while let Some(p) = texels.next() {
+        // Read by reference, byte by byte (a copy is one load, then shifts).
+        let p = p.borrow();
         let w = weight(r2) as f32;
         r2 += step;
         step += bend;
         if p[3] != 255 {
-            return weigh_translucent(p, w, texels, (r2, step, bend), (sum, total));
+            return weigh_translucent(*p, w, texels, (r2, step, bend), (sum, total));
         }
         // `decode` of an opaque texel.
         let p = [
@@ -366,7 +370,7 @@ fn weigh_row(
 fn weigh_translucent(
     p: [u8; 4],
     w: f32,
-    texels: impl Iterator<Item = [u8; 4]>,
+    texels: impl Iterator<Item = impl Borrow<[u8; 4]>>,
     (mut r2, mut step, bend): (f64, f64, f64),
     (mut sum, mut total): ([f32; 4], f32),
 ) -> ([f32; 4], f32) {
@@ -382,7 +386,7 @@ fn weigh_translucent(
         let w = weight(r2) as f32;
         r2 += step;
         step += bend;
-        add(p, w);
+        add(*p.borrow(), w);
     }
     (sum, total)
 }
@@ -414,8 +418,13 @@ const STEPS: usize = 2048;
 /// `exp(−ALPHA r²) − exp(−ALPHA)` at `r² = k / STEPS` and its slope per
 /// step there, read at the nearest knot along its tangent (within 1.2e-7 of
 /// the exponentials, as linear interpolation between knots is: a call to
-/// `exp` per texel cost more than the rest of the texel's work).
-static WEIGHTS: [[f64; 2]; STEPS + 1] = weights();
+/// `exp` per texel cost more than the rest of the texel's work). Knots past
+/// `STEPS` are never read: they make the table a power of two long, so that
+/// masking the index bounds it.
+static WEIGHTS: [[f64; 2]; KNOTS] = weights();
+
+/// [`WEIGHTS`]' length.
+const KNOTS: usize = 2 * STEPS;
 
 /// The weight of a texel centre at `r²`: zero from the rim out, so that a
 /// span's ends (rounded outwards) need no test. `r²` is finite (a quadratic
@@ -428,9 +437,10 @@ fn weight(r2: f64) -> f64 {
     const ROUND: f64 = 6_755_399_441_055_744.0;
     let x = r2.max(0.0).min(1.0) * STEPS as f64;
     // The nearest knot: adding 1.5 · 2^52 rounds x to an integer, which is
-    // then the low bits of the sum (no conversion instruction, no clamps).
+    // then the low bits of the sum (no conversion instruction), and at most
+    // STEPS: the mask changes nothing, but for the compiler bounds it.
     let y = x + ROUND;
-    let k = (y.to_bits().wrapping_sub(ROUND.to_bits()) as usize).min(STEPS);
+    let k = y.to_bits() as usize & (KNOTS - 1);
     let [value, slope] = WEIGHTS[k];
     value + slope * (x - (y - ROUND))
 }
@@ -446,9 +456,9 @@ const fn exp_neg(x: f64) -> f64 {
     sum
 }
 
-const fn weights() -> [[f64; 2]; STEPS + 1] {
+const fn weights() -> [[f64; 2]; KNOTS] {
     let rim = exp_neg(ALPHA);
-    let mut table = [[0.0; 2]; STEPS + 1];
+    let mut table = [[0.0; 2]; KNOTS];
     let mut k = 0;
     while k <= STEPS {
         let e = exp_neg(ALPHA * k as f64 / STEPS as f64);
