@@ -139,7 +139,7 @@ fn run_with(
         other_textures: _,
     } = buffers;
     let area = settings.filter.covers_area();
-    let mut kind = match settings.filter {
+    let kind = match settings.filter {
         Filter::Point => Some(hot::POINT),
         Filter::Bilinear => Some(hot::BILINEAR),
         Filter::Trilinear => Some(hot::TRILINEAR),
@@ -211,12 +211,6 @@ fn run_with(
             && general > INCOHERENT_AFTER
             && general * 4 > index
         {
-            if k == hot::GAUSSIAN {
-                // Its footprint costs more than finding its tile: resolved
-                // ahead it would be made twice. The general path alone.
-                kind = None;
-                continue;
-            }
             let kind = k;
             resolve_ahead(
                 kind, texture, settings, quads, lanes, index, tiles, cache, ahead,

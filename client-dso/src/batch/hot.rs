@@ -210,15 +210,21 @@ pub(super) fn reads(
 ) -> Option<[Option<(u32, TexelRect)>; 2]> {
     let layout = &texture.pyramid;
     if kind == GAUSSIAN {
-        let fp = footprint::footprint_for(
-            quad,
-            texture.level0,
-            layout.max_level(),
-            settings.max_anisotropy,
-            settings.width,
-            true,
-        )?;
-        return Some([Some(gaussian::ellipse(&fp, layout).reads()), None]);
+        let e = match lanes.ellipses.get(index) {
+            Some(e) => e,
+            None => {
+                let fp = footprint::footprint_for(
+                    quad,
+                    texture.level0,
+                    layout.max_level(),
+                    settings.max_anisotropy,
+                    settings.width,
+                    true,
+                )?;
+                gaussian::ellipse(&fp, layout)
+            }
+        };
+        return Some([Some(e.reads()), None]);
     }
     let (center, lod) = if lanes.common[index] {
         (lanes.center[index], lanes.lod[index])
