@@ -328,6 +328,56 @@ fn major_lod(s: &Scaled, max_level: u32) -> f64 {
     lod(length_from(v, squared), max_level)
 }
 
+/// What [`scaled`] computes of a quad, without a branch (its centre not yet
+/// clamped), and whether its corners are finite and its axes no longer than
+/// [`MAX_EXTENT`], so that [`bounded`] leaves them as they are. `width` is a
+/// [`usable_width`].
+#[inline(always)]
+fn lane_axes(quad: &Quad, (w, h): (f64, f64), width: f64) -> (Scaled, bool) {
+    let limit = MAX_EXTENT * MAX_EXTENT;
+    let [p0, p1, p2, p3] = *quad;
+    let c = [
+        0.25 * (p0[0] + p1[0] + p2[0] + p3[0]),
+        0.25 * (p0[1] + p1[1] + p2[1] + p3[1]),
+    ];
+    // `scaled` multiplies by a width of 1 or not at all: the same numbers.
+    let a = [
+        0.5 * ((p1[0] - p0[0]) + (p2[0] - p3[0])) * width,
+        0.5 * ((p1[1] - p0[1]) + (p2[1] - p3[1])) * width,
+    ];
+    let b = [
+        0.5 * ((p3[0] - p0[0]) + (p2[0] - p1[0])) * width,
+        0.5 * ((p3[1] - p0[1]) + (p2[1] - p1[1])) * width,
+    ];
+    let finite = all_finite([c[0], c[1], a[0], a[1], b[0], b[1]]);
+    let at = [a[0] * w, a[1] * h];
+    let bt = [b[0] * w, b[1] * h];
+    let scaled = Scaled {
+        center: c,
+        a,
+        b,
+        at,
+        bt,
+        la: squared(at),
+        lb: squared(bt),
+    };
+    (
+        scaled,
+        finite & (squared(a) <= limit) & (squared(b) <= limit),
+    )
+}
+
+/// The filter width multiplier to use: `width` when it is finite and not
+/// negative, else 1.
+#[inline(always)]
+fn usable_width(width: f64) -> f64 {
+    if width.is_finite() && width >= 0.0 {
+        width
+    } else {
+        1.0
+    }
+}
+
 /// [`center_and_lod`] of each quad, for the common case only: quads whose
 /// arithmetic would leave it (a corner not finite, an axis longer than
 /// [`MAX_EXTENT`], a zero or subnormal axis) are marked not `common`, and
@@ -342,42 +392,22 @@ pub(crate) fn centers_and_lods(
     width: f64,
     out: (&mut [[f64; 2]], &mut [f64], &mut [bool]),
 ) {
-    let width = if width.is_finite() && width >= 0.0 {
-        width
-    } else {
-        1.0
-    };
-    let (w, h) = level0_texels;
+    let width = usable_width(width);
     let max_level = max_level as f64;
-    let limit = MAX_EXTENT * MAX_EXTENT;
     let (centers, lods, commons) = out;
     let lanes = centers
         .iter_mut()
         .zip(lods.iter_mut())
         .zip(commons.iter_mut());
     for (q, ((center, lod), is_common)) in quads.iter().zip(lanes) {
-        let [p0, p1, p2, p3] = *q;
-        let c = [
-            0.25 * (p0[0] + p1[0] + p2[0] + p3[0]),
-            0.25 * (p0[1] + p1[1] + p2[1] + p3[1]),
-        ];
-        let a = [
-            0.5 * ((p1[0] - p0[0]) + (p2[0] - p3[0])) * width,
-            0.5 * ((p1[1] - p0[1]) + (p2[1] - p3[1])) * width,
-        ];
-        let b = [
-            0.5 * ((p3[0] - p0[0]) + (p2[0] - p1[0])) * width,
-            0.5 * ((p3[1] - p0[1]) + (p2[1] - p1[1])) * width,
-        ];
-        let finite = all_finite([c[0], c[1], a[0], a[1], b[0], b[1]]);
-        let at = [a[0] * w, a[1] * h];
-        let bt = [b[0] * w, b[1] * h];
-        let (la, lb) = (squared(at), squared(bt));
+        let (
+            Scaled {
+                center: c, la, lb, ..
+            },
+            bounded,
+        ) = lane_axes(q, level0_texels, width);
         let major = if la >= lb { la } else { lb };
-        let common = finite
-            & (squared(a) <= limit)
-            & (squared(b) <= limit)
-            & (f64::MIN_POSITIVE..=f64::MAX).contains(&major);
+        let common = bounded & (f64::MIN_POSITIVE..=f64::MAX).contains(&major);
         // `lod` of the root, whose exponent and mantissa are read from its bits.
         let bits = major.sqrt().to_bits();
         let exponent =
@@ -409,33 +439,20 @@ pub(crate) fn area_lane(
     max_anisotropy: f64,
     width: f64,
 ) -> ([f64; 2], [f64; 2], [f64; 2], u32, bool) {
-    let width = if width.is_finite() && width >= 0.0 {
-        width
-    } else {
-        1.0
-    };
-    let (w, h) = level0_texels;
-    let limit = MAX_EXTENT * MAX_EXTENT;
-    let [p0, p1, p2, p3] = *quad;
-    let c = [
-        0.25 * (p0[0] + p1[0] + p2[0] + p3[0]),
-        0.25 * (p0[1] + p1[1] + p2[1] + p3[1]),
-    ];
-    // `scaled` multiplies by a width of 1 or not at all: the same numbers.
-    let a = [
-        0.5 * ((p1[0] - p0[0]) + (p2[0] - p3[0])) * width,
-        0.5 * ((p1[1] - p0[1]) + (p2[1] - p3[1])) * width,
-    ];
-    let b = [
-        0.5 * ((p3[0] - p0[0]) + (p2[0] - p1[0])) * width,
-        0.5 * ((p3[1] - p0[1]) + (p2[1] - p1[1])) * width,
-    ];
-    let finite = all_finite([c[0], c[1], a[0], a[1], b[0], b[1]]);
-    let at = [a[0] * w, a[1] * h];
-    let bt = [b[0] * w, b[1] * h];
-    let (la, lb) = (squared(at), squared(bt));
+    let (
+        Scaled {
+            center: c,
+            a,
+            b,
+            at,
+            bt,
+            la,
+            lb,
+        },
+        bounded,
+    ) = lane_axes(quad, level0_texels, usable_width(width));
     let normal = |x: f64| (f64::MIN_POSITIVE..=f64::MAX).contains(&x);
-    let common = finite & (squared(a) <= limit) & (squared(b) <= limit) & normal(la) & normal(lb);
+    let common = bounded & normal(la) & normal(lb);
     let (major, minor) = if la >= lb { (a, b) } else { (b, a) };
     // `level_and_probes_from` where both lengths are roots and the widened
     // minor extent is a positive normal number (at least the major's / 64).
@@ -464,11 +481,7 @@ struct Scaled {
 #[inline(always)]
 fn scaled(quad: &Quad, level0_texels: (f64, f64), width: f64) -> Option<Scaled> {
     let (center, a, b) = axes(quad)?;
-    let width = if width.is_finite() && width >= 0.0 {
-        width
-    } else {
-        1.0
-    };
+    let width = usable_width(width);
     let (center, a, b) = if width == 1.0 {
         bounded(center, a, b)
     } else {
