@@ -305,14 +305,10 @@ impl Lanes {
     fn compute(&mut self, quads: &[Quad], texture: &Texture, settings: &Settings) {
         let layout = &texture.pyramid;
         if settings.filter == Filter::Gaussian {
-            let max_anisotropy = settings.max_anisotropy;
-            return self.ellipses.compute(
-                quads,
-                texture.level0,
-                layout,
-                max_anisotropy,
-                settings.width,
-            );
+            let (level0, max_anisotropy) = (texture.level0, settings.max_anisotropy);
+            return self
+                .ellipses
+                .compute(quads, level0, layout, max_anisotropy, settings.width);
         }
         let n = quads.len();
         self.center.resize(n, [0.0; 2]);

@@ -212,17 +212,7 @@ pub(super) fn reads(
     if kind == GAUSSIAN {
         let e = match lanes.ellipses.get(index) {
             Some(e) => e,
-            None => {
-                let fp = footprint::footprint_for(
-                    quad,
-                    texture.level0,
-                    layout.max_level(),
-                    settings.max_anisotropy,
-                    settings.width,
-                    true,
-                )?;
-                gaussian::ellipse(&fp, layout)
-            }
+            None => ellipse(texture, settings, quad)?,
         };
         return Some([Some(e.reads()), None]);
     }
@@ -664,20 +654,12 @@ fn gaussian(
     q: &Quad,
     common: Option<gaussian::Ellipse>,
 ) -> Step {
-    let layout = &texture.pyramid;
-    let e = if let Some(e) = common {
-        e
-    } else if let Some(fp) = footprint::footprint_for(
-        q,
-        texture.level0,
-        layout.max_level(),
-        settings.max_anisotropy,
-        settings.width,
-        true,
-    ) {
-        gaussian::ellipse(&fp, layout)
-    } else {
-        return Step::NonFinite;
+    let e = match common {
+        Some(e) => e,
+        None => match ellipse(texture, settings, q) {
+            Some(e) => e,
+            None => return Step::NonFinite,
+        },
     };
     let (level, rect) = e.reads();
     let Some(t) = (0..2).find_map(|k| held(hot, level, k).filter(|t| t.holds(rect))) else {
@@ -691,6 +673,22 @@ fn gaussian(
         pixels.as_chunks::<4>().0.iter()
     };
     Step::Value(finish(e.weigh(row, |i, j| t.texel(i, j)), settings.output))
+}
+
+/// The ellipse of a gaussian lookup whose footprint was not common (see
+/// [`Lanes`]); `None` for a quad with a non-finite corner.
+#[inline(always)]
+fn ellipse(texture: &Texture, settings: &Settings, q: &Quad) -> Option<gaussian::Ellipse> {
+    let layout = &texture.pyramid;
+    let fp = footprint::footprint_for(
+        q,
+        texture.level0,
+        layout.max_level(),
+        settings.max_anisotropy,
+        settings.width,
+        true,
+    )?;
+    Some(gaussian::ellipse(&fp, layout))
 }
 
 #[inline(always)]
