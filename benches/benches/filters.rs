@@ -205,11 +205,7 @@ fn fetch(source: &Source, keys: &[TileKey]) -> vtex_client::error::Result<Vec<Ar
             .iter()
             .map(|k| {
                 let texels = rasterise_tile(svg, k.level, k.x, k.y).expect("tile");
-                Arc::new(Tile {
-                    key: *k,
-                    side: svg.layout.tile_side(),
-                    texels: texels.into(),
-                })
+                Arc::new(Tile::new(*k, svg.layout.tile_side(), texels.into()))
             })
             .collect()),
         Source::Supersampled(svg) => Ok(keys
@@ -217,11 +213,7 @@ fn fetch(source: &Source, keys: &[TileKey]) -> vtex_client::error::Result<Vec<Ar
             .map(|k| {
                 let texels =
                     rasterise_tile_supersampled(svg, k.level, k.x, k.y, SUPERSAMPLE).expect("tile");
-                Arc::new(Tile {
-                    key: *k,
-                    side: svg.layout.tile_side(),
-                    texels: texels.into(),
-                })
+                Arc::new(Tile::new(*k, svg.layout.tile_side(), texels.into()))
             })
             .collect()),
         Source::Bitmap => Err(Error::Internal("the bitmap L1 holds every tile".into())),

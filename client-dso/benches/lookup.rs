@@ -72,11 +72,7 @@ fn fill(cache: &TileCache, texture: &Texture, filter: Filter, quads: &[Quad]) {
                         .chunks(4)
                         .flat_map(|p| [p[0], p[1], p[2], 255])
                         .collect();
-                    cache.insert(Arc::new(Tile {
-                        key,
-                        side: layout.tile_side(),
-                        texels: texels.into(),
-                    }));
+                    cache.insert(Arc::new(Tile::new(key, layout.tile_side(), texels.into())));
                 }
             },
         );

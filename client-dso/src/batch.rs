@@ -13,6 +13,7 @@ use crate::client::Texture;
 use crate::colour;
 use crate::error::{Error, Result};
 use crate::filter::gaussian::Ellipses;
+use crate::filter::integral::RowIntegrals;
 use crate::filter::{Filter, Prepared, Scratch, Settings};
 use crate::footprint::{self, Footprint, Quad};
 use crate::pyramid::Pyramid;
@@ -243,6 +244,9 @@ fn run_with(
             ready &= tiles.resolve((level, x, y), texture.id, cache, missing);
         });
         if ready {
+            lookup.integrated_tiles(layout, &mut |level, x, y| {
+                tiles.integrate((level, x, y), cache);
+            });
             if kind.is_some() {
                 for (level, plan) in lookup.reads(layout).into_iter().flatten() {
                     if let Plan::One { x, y, shift } = plan
@@ -278,6 +282,9 @@ fn run_with(
             tiles.fill(tile);
         }
         for (index, lookup) in pending.iter() {
+            lookup.integrated_tiles(layout, &mut |level, x, y| {
+                tiles.integrate((level, x, y), cache);
+            });
             out[*index] = colour::finish(lookup.eval(layout, &*tiles, scratch), settings.output);
         }
     }
@@ -684,6 +691,15 @@ impl BatchTiles {
         })
     }
 
+    /// Makes the row integrals of a tile the batch holds, if it lacks them.
+    fn integrate(&self, want: Where, cache: &TileCache) {
+        if let Some(at) = self.find(want)
+            && let Some(tile) = &self.entries[at].1
+        {
+            cache.integrate(tile);
+        }
+    }
+
     /// A fetched tile takes the place of its miss.
     fn fill(&mut self, tile: Arc<Tile>) {
         let want = (tile.key.level, tile.key.x, tile.key.y);
@@ -699,5 +715,11 @@ impl TileSource for BatchTiles {
     fn tile(&self, level: u32, x: u64, y: u64) -> Option<&[u8]> {
         let at = self.find((level, x, y))?;
         self.entries[at].1.as_ref().map(|t| &t.texels[..])
+    }
+
+    #[inline]
+    fn integrals(&self, level: u32, x: u64, y: u64) -> Option<&RowIntegrals> {
+        let at = self.find((level, x, y))?;
+        self.entries[at].1.as_ref()?.integrals()
     }
 }

@@ -84,16 +84,16 @@ fn cut(layout: &Layout, texture: u64, level: u32, image: &Image, out: &mut Vec<A
                     }
                 }
             }
-            out.push(Arc::new(Tile {
-                key: TileKey {
+            out.push(Arc::new(Tile::new(
+                TileKey {
                     texture,
                     level,
                     x,
                     y,
                 },
-                side: layout.tile_side(),
-                texels: texels.into(),
-            }));
+                layout.tile_side(),
+                texels.into(),
+            )));
         }
     }
 }

@@ -10,10 +10,12 @@
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
-use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
+use std::sync::{Arc, Mutex, MutexGuard, OnceLock, PoisonError};
 
 use bytes::Bytes;
 use vtex_proto::tiling::TileKey;
+
+use crate::filter::integral::RowIntegrals;
 
 const SHARDS: usize = 16;
 
@@ -23,11 +25,32 @@ pub struct Tile {
     pub key: TileKey,
     pub side: u32,
     pub texels: Bytes,
+    /// Made the first time a box lookup reads the tile, through
+    /// [`TileCache::integrate`] (which counts it against the budget).
+    integrals: OnceLock<RowIntegrals>,
 }
 
 impl Tile {
+    pub fn new(key: TileKey, side: u32, texels: Bytes) -> Tile {
+        Tile {
+            key,
+            side,
+            texels,
+            integrals: OnceLock::new(),
+        }
+    }
+
+    /// The tile's row integrals, if they have been made.
+    pub fn integrals(&self) -> Option<&RowIntegrals> {
+        self.integrals.get()
+    }
+
+    /// Memory the tile holds: texels, and row integrals once made (8 times
+    /// the texels: a box lookup's cost is then per row, not per texel).
     fn bytes(&self) -> usize {
-        self.texels.len() + std::mem::size_of::<Tile>()
+        self.texels.len()
+            + std::mem::size_of::<Tile>()
+            + self.integrals.get().map_or(0, RowIntegrals::bytes)
     }
 }
 
@@ -198,6 +221,31 @@ impl TileCache {
             self.tiles.fetch_add(1, Ordering::Relaxed);
             self.inserts.fetch_add(1, Ordering::Relaxed);
         }
+        self.shrink(home);
+    }
+
+    /// Makes a tile's row integrals if it has none yet, and counts them as
+    /// resident: `tile` is in this cache, or was evicted from it while held
+    /// (the caller holds it), so its bytes are uncounted only once it is let
+    /// go, integrals included.
+    pub fn integrate(&self, tile: &Tile) {
+        if tile.integrals.get().is_some() {
+            return;
+        }
+        let mut made = 0;
+        tile.integrals.get_or_init(|| {
+            let table = RowIntegrals::new(&tile.texels, tile.side as usize);
+            made = table.bytes();
+            table
+        });
+        if made > 0 {
+            self.resident.fetch_add(made, Ordering::Relaxed);
+            self.shrink(shard_of(&tile.key));
+        }
+    }
+
+    /// Evicts down to the budget.
+    fn shrink(&self, home: usize) {
         self.release_let_go();
         // Sweep the shards round-robin, one lock at a time: the first round
         // clears reference bits, the second evicts what was not used since.
@@ -295,16 +343,16 @@ mod tests {
     use super::*;
 
     fn tile(x: u64, bytes: usize) -> Arc<Tile> {
-        Arc::new(Tile {
-            key: TileKey {
+        Arc::new(Tile::new(
+            TileKey {
                 texture: 7,
                 level: 3,
                 x,
                 y: 1,
             },
-            side: 1,
-            texels: Bytes::from(vec![x as u8; bytes]),
-        })
+            1,
+            Bytes::from(vec![x as u8; bytes]),
+        ))
     }
 
     #[test]
@@ -362,6 +410,49 @@ mod tests {
             "let go once nothing else holds it"
         );
         assert!(cache.stats().resident_bytes <= (per * 4) as u64);
+    }
+
+    /// Row integrals count against the budget from when they are made, and
+    /// are let go with their tile.
+    #[test]
+    fn row_integrals_count_against_the_budget() {
+        let side = 16usize;
+        let square = |x: u64| {
+            Arc::new(Tile::new(
+                TileKey {
+                    texture: 7,
+                    level: 3,
+                    x,
+                    y: 1,
+                },
+                side as u32,
+                Bytes::from(vec![200u8; side * side * 4]),
+            ))
+        };
+        let plain = square(0).bytes();
+        let table = RowIntegrals::new(&[200u8; 16 * 16 * 4], side).bytes();
+        let cache = TileCache::new((3 * plain + 2 * table) as u64);
+        let a = square(0);
+        cache.insert(Arc::clone(&a));
+        assert_eq!(cache.stats().resident_bytes, plain as u64);
+        cache.integrate(&a);
+        cache.integrate(&a);
+        assert!(a.integrals().is_some());
+        assert_eq!(
+            cache.stats().resident_bytes,
+            (plain + table) as u64,
+            "made once, counted once"
+        );
+        drop(a);
+        // Two more tiles with integrals do not fit: making the last evicts.
+        for x in 1..3 {
+            let t = square(x);
+            cache.insert(Arc::clone(&t));
+            cache.integrate(&t);
+        }
+        let s = cache.stats();
+        assert!(s.evictions >= 1, "{s:?}");
+        assert!(s.resident_bytes <= (3 * plain + 2 * table) as u64, "{s:?}");
     }
 
     #[test]

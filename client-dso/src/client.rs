@@ -530,11 +530,7 @@ impl Inner {
                     layout.tile_bytes()
                 )));
             }
-            *slot = Some(Arc::new(Tile {
-                key,
-                side: tile.side,
-                texels: tile.rgba,
-            }));
+            *slot = Some(Arc::new(Tile::new(key, tile.side, tile.rgba)));
         }
         let tiles: Vec<Arc<Tile>> = wanted.values().flatten().cloned().collect();
         if tiles.len() != keys.len() {

@@ -6,6 +6,7 @@
 //! Nothing here is specific to the daemon: a bitmap pyramid cut into tiles
 //! with gutters is a `TileSource` as well.
 
+use crate::filter::integral::RowIntegrals;
 use crate::pyramid::Pyramid;
 use vtex_proto::tiling::{self, TexelRect};
 
@@ -15,6 +16,13 @@ pub trait TileSource {
     /// The texels of tile `(x, y)` of `level`, or `None` when the source does
     /// not have it (filters then read transparent black).
     fn tile(&self, level: u32, x: u64, y: u64) -> Option<&[u8]>;
+
+    /// The row integrals of that tile (see [`crate::filter::integral`]), if
+    /// the source has made them: box lookups over tiles that have them cost
+    /// per row the quad spans, the others per texel.
+    fn integrals(&self, _level: u32, _x: u64, _y: u64) -> Option<&RowIntegrals> {
+        None
+    }
 }
 
 /// How a rectangle of texels is read.
@@ -290,6 +298,9 @@ pub(crate) mod tests {
     use vtex_proto::tiling::{Layout, WrapMode};
 
     type Texels = &'static [u8];
+    type Integrals = &'static RowIntegrals;
+    /// What a synthetic source has made, by tile.
+    type Made<T> = std::cell::RefCell<HashMap<(u32, u64, u64), T>>;
 
     /// A texture defined texel by texel, cut into tiles exactly as the
     /// contract says (gutters and beyond-the-edge pixels wrapped).
@@ -297,6 +308,8 @@ pub(crate) mod tests {
         pub layout: Layout,
         pub texel: F,
         tiles: std::cell::RefCell<HashMap<(u32, u64, u64), Texels>>,
+        /// Row integrals, made with the tiles when asked for.
+        integrals: Option<Made<Integrals>>,
     }
 
     impl<F: Fn(u32, u64, u64) -> [u8; 4]> Synthetic<F> {
@@ -305,6 +318,15 @@ pub(crate) mod tests {
                 layout,
                 texel,
                 tiles: Default::default(),
+                integrals: None,
+            }
+        }
+
+        /// A source that also has every tile's row integrals.
+        pub fn integrated(layout: Layout, texel: F) -> Self {
+            Synthetic {
+                integrals: Some(Default::default()),
+                ..Synthetic::new(layout, texel)
             }
         }
 
@@ -343,6 +365,16 @@ pub(crate) mod tests {
                 .entry((level, x, y))
                 .or_insert_with(|| Vec::leak(self.make(level, x, y)));
             Some(*tile)
+        }
+
+        fn integrals(&self, level: u32, x: u64, y: u64) -> Option<&RowIntegrals> {
+            let texels = self.tile(level, x, y)?;
+            let side = self.layout.tile_side() as usize;
+            let mut made = self.integrals.as_ref()?.borrow_mut();
+            let table = made
+                .entry((level, x, y))
+                .or_insert_with(|| Box::leak(Box::new(RowIntegrals::new(texels, side))));
+            Some(*table)
         }
     }
 

@@ -755,11 +755,11 @@ mod tests {
     ) -> Vec<Arc<Tile>> {
         keys.iter()
             .map(|k| {
-                Arc::new(Tile {
-                    key: *k,
-                    side: source.layout.tile_side(),
-                    texels: bytes::Bytes::copy_from_slice(source.tile(k.level, k.x, k.y).unwrap()),
-                })
+                Arc::new(Tile::new(
+                    *k,
+                    source.layout.tile_side(),
+                    bytes::Bytes::copy_from_slice(source.tile(k.level, k.x, k.y).unwrap()),
+                ))
             })
             .collect()
     }
@@ -820,16 +820,16 @@ mod tests {
 
     /// A tile of another texture, to fill the L1 with.
     fn filler(layout: &Layout, x: u64) -> Arc<Tile> {
-        Arc::new(Tile {
-            key: TileKey {
+        Arc::new(Tile::new(
+            TileKey {
                 texture: 99,
                 level: 0,
                 x,
                 y: 0,
             },
-            side: layout.tile_side(),
-            texels: vec![0u8; layout.tile_bytes()].into(),
-        })
+            layout.tile_side(),
+            vec![0u8; layout.tile_bytes()].into(),
+        ))
     }
 
     /// Runs `quads` again after `first`: it fetches nothing, reads the same

@@ -1,17 +1,24 @@
 //! The box filter: the mean of the texels over the quad's area, each texel a
-//! constant unit square. The quad's parallelogram is cut into `probes` slices
-//! along the major axis; each slice's exact coverage of the texel grid is
-//! computed and the covered texels are summed with those weights. The level
-//! is [`EXTRA_LEVELS`] finer than the footprint's (fewer for lookups with
-//! more than 16 probes, which bounds the texels covered near 4096), where
-//! slices are 8 to 16 texels across.
+//! constant unit square, weighted by the area of it the quad covers. The
+//! level is [`EXTRA_LEVELS`] finer than the footprint's (fewer for lookups
+//! with more than 16 probes, which bounds the texels covered near 4096),
+//! where the minor axis is 8 to 16 texels across.
+//!
+//! Two ways give the same sum (up to rounding; the tests hold them to each
+//! other): from the tiles' row integrals (see [`super::integral`]), which
+//! costs per row the quad spans, where the source has them and the quad lies
+//! inside the level or inside one tile's pixels; otherwise by slices: the
+//! parallelogram is cut into `probes` slices along the major axis, and each
+//! slice's exact coverage of the texel grid is computed and its texels
+//! summed with those weights, which costs per texel covered.
 
 use super::coverage::Grid;
+use super::round::{EXACT_BELOW, ceil};
 use super::{Scratch, texels};
 use crate::colour::decode;
 use crate::footprint::{Footprint, cross, length};
 use crate::pyramid::Pyramid;
-use crate::source::{self, TileSource, Window};
+use crate::source::{self, Plan, TileSource, Window};
 use vtex_proto::tiling::{Layout, TexelRect};
 
 /// Width below which a quad counts as degenerate (a segment or a point) and
@@ -31,6 +38,59 @@ pub const EXTRA_LEVELS: u32 = 3;
 /// Texels (about) one lookup may cover: each extra level quadruples them, so
 /// lookups with many probes read fewer extra levels.
 const MAX_COVERED: u32 = 4096;
+
+/// A box lookup, prepared: its footprint at the level it reads, and the
+/// whole quad when it is summed from row integrals.
+#[derive(Clone, Debug)]
+pub struct Lookup {
+    fp: Footprint,
+    whole: Option<Whole>,
+}
+
+impl Lookup {
+    pub(super) fn new(fp: &Footprint, layout: &Pyramid) -> Lookup {
+        let fp = own_level(fp, layout);
+        Lookup {
+            whole: Whole::new(&fp, layout),
+            fp,
+        }
+    }
+
+    /// The footprint at the level the lookup reads.
+    #[cfg(test)]
+    pub(super) fn footprint(&self) -> &Footprint {
+        &self.fp
+    }
+
+    /// The tiles whose row integrals the lookup would use (so that a batch
+    /// can make them before it filters).
+    pub(super) fn integrated_tiles(&self, layout: &Pyramid, f: &mut impl FnMut(u32, u64, u64)) {
+        if let Some(whole) = &self.whole {
+            whole.tiles(layout, self.fp.level, f);
+        }
+    }
+
+    pub(super) fn touch(&self, layout: &Pyramid, f: &mut impl FnMut(u32, u64, u64)) {
+        // The sum from row integrals, and the slices it falls back to where
+        // a source has none.
+        self.integrated_tiles(layout, f);
+        slices_touch(&self.fp, layout, f);
+    }
+
+    pub(super) fn eval<S: TileSource + ?Sized>(
+        &self,
+        layout: &Pyramid,
+        src: &S,
+        scratch: &mut Scratch,
+    ) -> [f32; 4] {
+        if let Some(whole) = &self.whole
+            && let Some(value) = whole.mean(layout, self.fp.level, src)
+        {
+            return value;
+        }
+        by_slices(&self.fp, layout, src, scratch)
+    }
+}
 
 /// The footprint at the level the box reads (never past the deepest).
 pub(super) fn own_level(fp: &Footprint, layout: &Pyramid) -> Footprint {
@@ -89,8 +149,9 @@ impl Slice {
     }
 }
 
-/// The slices of a footprint.
-fn slices(fp: &Footprint, layout: &Pyramid) -> impl Iterator<Item = Slice> {
+/// The quad's parallelogram at the footprint's level, in its texel
+/// coordinates: centre and the two full axes, widened to [`MIN_WIDTH`].
+fn axes(fp: &Footprint, layout: &Pyramid) -> ([f64; 2], [f64; 2], [f64; 2]) {
     let c = texels(layout, fp.level, fp.center);
     let mut a = texels(layout, fp.level, fp.major);
     let mut b = texels(layout, fp.level, fp.minor);
@@ -105,6 +166,12 @@ fn slices(fp: &Footprint, layout: &Pyramid) -> impl Iterator<Item = Slice> {
         let sign = if width < 0.0 { -1.0 } else { 1.0 };
         b = [b[0] + sign * push * n[0], b[1] + sign * push * n[1]];
     }
+    (c, a, b)
+}
+
+/// The slices of a footprint.
+fn slices(fp: &Footprint, layout: &Pyramid) -> impl Iterator<Item = Slice> {
+    let (c, a, b) = axes(fp, layout);
     let probes = fp.probes.max(1);
     let step = [a[0] / probes as f64, a[1] / probes as f64];
     (0..probes).map(move |k| {
@@ -143,7 +210,212 @@ fn min_max(values: impl Iterator<Item = f64>) -> (f64, f64) {
     })
 }
 
-pub(super) fn touch(fp: &Footprint, layout: &Pyramid, f: &mut impl FnMut(u32, u64, u64)) {
+/// The whole quad, for the row-integral path: its corners (level texels),
+/// signed area, bounding texels, and how they are read.
+#[derive(Clone, Debug)]
+struct Whole {
+    corners: [[f64; 2]; 4],
+    area: f64,
+    rect: TexelRect,
+    plan: Plan,
+}
+
+/// Rows or columns beyond which a quad is summed by slices (a quad that
+/// large is one larger than level 0 or sheared almost flat), which bound
+/// their work by supersampling.
+const MAX_WHOLE_SPAN: i64 = 1024;
+
+impl Whole {
+    /// `None` when the row integrals are not used: the quad is too large, or
+    /// lies partly outside the level without fitting one tile's pixels (its
+    /// texels would be wrapped or clamped, which the tables do not know).
+    fn new(fp: &Footprint, layout: &Pyramid) -> Option<Whole> {
+        let (c, a, b) = axes(fp, layout);
+        let corners =
+            [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)].map(|(s, r): (f64, f64)| {
+                [
+                    c[0] + 0.5 * (s * a[0] + r * b[0]),
+                    c[1] + 0.5 * (s * a[1] + r * b[1]),
+                ]
+            });
+        let (min_x, max_x) = min_max(corners.iter().map(|p| p[0]));
+        let (min_y, max_y) = min_max(corners.iter().map(|p| p[1]));
+        // Also false for NaN.
+        let small = |lo: f64, hi: f64| {
+            lo > -EXACT_BELOW && hi < EXACT_BELOW && hi - lo < MAX_WHOLE_SPAN as f64
+        };
+        if !(small(min_x, max_x) && small(min_y, max_y)) {
+            return None;
+        }
+        let x0 = Layout::texel_index(min_x);
+        let y0 = Layout::texel_index(min_y);
+        let rect = TexelRect {
+            x0,
+            y0,
+            x1: (ceil(max_x) as i64).max(x0 + 1),
+            y1: (ceil(max_y) as i64).max(y0 + 1),
+        };
+        let area = cross(a, b);
+        let plan = source::plan(layout, fp.level, rect);
+        if plan == Plan::Scattered {
+            let size = layout.level_size(fp.level);
+            let inside = rect.x0 >= 0
+                && rect.y0 >= 0
+                && rect.x1 <= size.width as i64
+                && rect.y1 <= size.height as i64;
+            if !inside {
+                return None;
+            }
+        }
+        Some(Whole {
+            corners,
+            area,
+            rect,
+            plan,
+        })
+    }
+
+    /// Calls `f` with each tile the sum reads: one, or those whose interiors
+    /// the quad crosses.
+    fn tiles(&self, layout: &Pyramid, level: u32, f: &mut impl FnMut(u32, u64, u64)) {
+        match self.plan {
+            Plan::One { x, y, .. } => f(level, x, y),
+            Plan::Scattered => {
+                for (x, y) in layout.tiles_covering(level, self.rect).iter() {
+                    f(level, x, y);
+                }
+            }
+        }
+    }
+
+    /// The mean over the quad from the tiles' row integrals; `None` when a
+    /// tile, or its integrals, is not at hand.
+    fn mean<S: TileSource + ?Sized>(
+        &self,
+        layout: &Pyramid,
+        level: u32,
+        src: &S,
+    ) -> Option<[f32; 4]> {
+        // In the AVX2 build: the row walk is four channels of f64 at a time.
+        crate::wide::vectorized(
+            #[inline(always)]
+            || self.mean_here(layout, level, src),
+        )
+    }
+
+    #[inline(always)]
+    fn mean_here<S: TileSource + ?Sized>(
+        &self,
+        layout: &Pyramid,
+        level: u32,
+        src: &S,
+    ) -> Option<[f32; 4]> {
+        let mut sum = [0.0f64; 4];
+        match self.plan {
+            Plan::One { x, y, shift } => {
+                sum = part(layout, level, src, (x, y), shift, &self.corners)?
+            }
+            Plan::Scattered => {
+                let t = layout.tile_size() as i64;
+                let size = layout.level_size(level);
+                for (x, y) in layout.tiles_covering(level, self.rect).iter() {
+                    let (x0, y0) = (x as i64 * t, y as i64 * t);
+                    let interior = [
+                        x0 as f64,
+                        y0 as f64,
+                        (x0 + t).min(size.width as i64) as f64,
+                        (y0 + t).min(size.height as i64) as f64,
+                    ];
+                    let (poly, n) = clip(&self.corners, interior);
+                    if n < 3 {
+                        continue;
+                    }
+                    let s = part(layout, level, src, (x, y), (0, 0), &poly[..n])?;
+                    for k in 0..4 {
+                        sum[k] += s[k];
+                    }
+                }
+            }
+        }
+        // The sum has the winding's sign, as the area does.
+        Some(mean(sum, self.area))
+    }
+}
+
+/// The sum over a polygon (level texels) inside tile `(x, y)`, from its
+/// row integrals (`shift`: as in [`Plan::One`]).
+#[inline(always)]
+fn part<S: TileSource + ?Sized>(
+    layout: &Pyramid,
+    level: u32,
+    src: &S,
+    (x, y): (u64, u64),
+    shift: (i64, i64),
+    poly: &[[f64; 2]],
+) -> Option<[f64; 4]> {
+    let texels = src.tile(level, x, y)?;
+    let table = src.integrals(level, x, y)?;
+    let (ox, oy) = layout.tile_origin(x, y);
+    let origin = [(ox - shift.0) as f64, (oy - shift.1) as f64];
+    let mut local = [[0.0; 2]; CLIPPED];
+    for (l, p) in local.iter_mut().zip(poly) {
+        *l = [p[0] - origin[0], p[1] - origin[1]];
+    }
+    Some(table.boundary(texels, &local[..poly.len().min(CLIPPED)]))
+}
+
+/// Vertices a quad clipped to a rectangle may have.
+const CLIPPED: usize = 8;
+
+/// A convex polygon clipped to the rectangle `[x0, y0, x1, y1]`
+/// (Sutherland–Hodgman), and its vertex count.
+fn clip(poly: &[[f64; 2]], rect: [f64; 4]) -> ([[f64; 2]; CLIPPED], usize) {
+    let mut now = [[0.0; 2]; CLIPPED];
+    let mut n = poly.len().min(CLIPPED);
+    now[..n].copy_from_slice(&poly[..n]);
+    for (axis, bound, below) in [
+        (0, rect[0], false),
+        (0, rect[2], true),
+        (1, rect[1], false),
+        (1, rect[3], true),
+    ] {
+        let keep = |p: [f64; 2]| {
+            if below {
+                p[axis] <= bound
+            } else {
+                p[axis] >= bound
+            }
+        };
+        let mut next = [[0.0; 2]; CLIPPED];
+        let mut m = 0;
+        let mut push = |p: [f64; 2]| {
+            // A convex quad gains at most one vertex per side: never full.
+            if m < CLIPPED {
+                next[m] = p;
+                m += 1;
+            }
+        };
+        for k in 0..n {
+            let (p, q) = (now[k], now[(k + 1) % n]);
+            if keep(p) {
+                push(p);
+            }
+            if keep(p) != keep(q) {
+                let t = (bound - p[axis]) / (q[axis] - p[axis]);
+                let mut cut = [p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])];
+                cut[axis] = bound;
+                push(cut);
+            }
+        }
+        (now, n) = (next, m);
+        if n == 0 {
+            break;
+        }
+    }
+    (now, n)
+}
+
+fn slices_touch(fp: &Footprint, layout: &Pyramid, f: &mut impl FnMut(u32, u64, u64)) {
     for slice in slices(fp, layout) {
         if slice.exact() {
             source::touch(layout, fp.level, slice.rect(), f);
@@ -164,10 +436,12 @@ fn unit(i: i64, j: i64) -> TexelRect {
     }
 }
 
+/// The sum over the quad's slices, texel by texel: where there are no row
+/// integrals, and the reference they are tested against.
 // Not inlined: inlined into the batch's loop, its loops compile worse
 // (9,088 → 9,799 instructions a lookup under callgrind).
 #[inline(never)]
-pub(super) fn eval<S: TileSource + ?Sized>(
+pub(super) fn by_slices<S: TileSource + ?Sized>(
     fp: &Footprint,
     layout: &Pyramid,
     src: &S,
@@ -237,7 +511,12 @@ pub(super) fn eval<S: TileSource + ?Sized>(
             }
         }
     }
-    if !total.is_finite() || total <= 0.0 {
+    mean(sum, total)
+}
+
+/// `sum / total`, bounded: 0 for a total that is not finite or is zero.
+fn mean(sum: [f64; 4], total: f64) -> [f32; 4] {
+    if !total.is_finite() || total == 0.0 {
         return [0.0; 4];
     }
     let scale = 1.0 / total;
@@ -246,4 +525,62 @@ pub(super) fn eval<S: TileSource + ?Sized>(
         let v = (s * scale) as f32;
         if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) }
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::filter::tests::{WRAPS, level0, quads_within, world};
+    use crate::footprint;
+    use crate::source::tests::{Synthetic, hashed_texel};
+    use proptest::prelude::*;
+
+    proptest! {
+        // About a third of the quads lie partly outside the texture and do
+        // not fit one tile: they are not summed from row integrals.
+        #![proptest_config(ProptestConfig { max_global_rejects: 1 << 20, ..ProptestConfig::default() })]
+
+        /// The sum from row integrals is the sum by slices (the covered area
+        /// of each texel, texel by texel), over seams, tile borders, edges and
+        /// every wrap mode, wherever it is used.
+        #[test]
+        fn row_integrals_give_the_slices_mean(
+            quad in quads_within(-4.0..-1.0, 0.0..5.0), wu in 0usize..3, wv in 0usize..3,
+        ) {
+            let layout = world([WRAPS[wu], WRAPS[wv]]);
+            let source = Synthetic::integrated(layout, hashed_texel);
+            let pyramid = Pyramid::new(layout);
+            let fp = footprint::footprint(&quad, level0(&layout), layout.max_level(), 32.0).unwrap();
+            let fp = own_level(&fp, &pyramid);
+            let whole = Whole::new(&fp, &pyramid);
+            prop_assume!(whole.is_some());
+            let got = whole.unwrap().mean(&pyramid, fp.level, &source).unwrap();
+            let want = by_slices(&fp, &pyramid, &source, &mut Scratch::default());
+            for k in 0..4 {
+                prop_assert!((got[k] - want[k]).abs() < 2e-5, "{got:?} vs {want:?} ({fp:?})");
+            }
+        }
+    }
+
+    #[test]
+    fn clipping_keeps_the_part_inside() {
+        let square = [[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [0.0, 4.0]];
+        let area = |p: &[[f64; 2]]| {
+            0.5 * (0..p.len())
+                .map(|k| {
+                    let (a, b) = (p[k], p[(k + 1) % p.len()]);
+                    a[0] * b[1] - b[0] * a[1]
+                })
+                .sum::<f64>()
+        };
+        let (p, n) = clip(&square, [1.0, -1.0, 3.0, 2.5]);
+        assert_eq!(area(&p[..n]), 2.0 * 2.5);
+        // A diamond cut by a box on all four sides: an octagon.
+        let diamond = [[2.0, -1.0], [5.0, 2.0], [2.0, 5.0], [-1.0, 2.0]];
+        let (p, n) = clip(&diamond, [0.0, 0.0, 4.0, 4.0]);
+        assert_eq!(n, 8);
+        assert!((area(&p[..n]) - (18.0 - 4.0)).abs() < 1e-12);
+        let (_, n) = clip(&square, [5.0, 5.0, 6.0, 6.0]);
+        assert_eq!(n, 0);
+    }
 }

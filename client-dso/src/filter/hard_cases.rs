@@ -77,15 +77,15 @@ fn through_batch<F: Fn(u32, u64, u64) -> [u8; 4]>(
         Ok(keys
             .iter()
             .map(|k: &TileKey| {
-                Arc::new(Tile {
-                    key: *k,
-                    side: source.layout.tile_side(),
-                    texels: bytes::Bytes::copy_from_slice(
+                Arc::new(Tile::new(
+                    *k,
+                    source.layout.tile_side(),
+                    bytes::Bytes::copy_from_slice(
                         source
                             .tile(k.level, k.x, k.y)
                             .expect("a tile of the layout"),
                     ),
-                })
+                ))
             })
             .collect())
     })
@@ -413,8 +413,12 @@ proptest! {
         prop_assert!(close(trilinear, want, 1e-5), "trilinear {:?} vs {:?}", trilinear, want);
         let boxed = got(Filter::Box);
         let Prepared::Box(at_box_level) = Filter::Box.prepare(&fp, &pyramid) else { unreachable!() };
-        let want = naive_box(&source, &at_box_level);
+        let want = naive_box(&source, at_box_level.footprint());
         prop_assert!(close(boxed, want, 1e-4), "box {:?} vs {:?} ({:?})", boxed, want, fp);
+        // The same from row integrals, where the quad is summed from them.
+        let integrated = Synthetic::integrated(layout, texel);
+        let boxed = Filter::Box.prepare(&fp, &pyramid).eval(&pyramid, &integrated, &mut Scratch::default());
+        prop_assert!(close(boxed, want, 1e-4), "box from row integrals {:?} vs {:?} ({:?})", boxed, want, fp);
         let Prepared::Gaussian(e) = Filter::Gaussian.prepare(&fp, &pyramid) else { unreachable!() };
         let gaussian = got(Filter::Gaussian);
         let want = naive_gaussian(&source, &e);

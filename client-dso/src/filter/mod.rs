@@ -23,6 +23,7 @@ mod coverage;
 pub(crate) mod gaussian;
 #[cfg(test)]
 mod hard_cases;
+pub mod integral;
 mod point;
 mod reference;
 pub(crate) mod round;
@@ -43,9 +44,10 @@ pub enum Filter {
     Bilinear,
     /// Bilinear at the two levels around the footprint's, blended.
     Trilinear,
-    /// The mean over the quad's area (texels as constant squares), computed
-    /// exactly over slices along the major axis, at a level where the
-    /// widened minor axis spans 8 to 16 texels.
+    /// The mean over the quad's area (texels as constant squares, weighted
+    /// by the area covered), at a level where the widened minor axis spans
+    /// 8 to 16 texels: from the tiles' row integrals where the L1 has made
+    /// them, else over slices along the major axis.
     Box,
     /// An elliptical weighted average (EWA): Gaussian weights over the ellipse
     /// the quad's axes span, plus a quarter-texel reconstruction term.
@@ -128,7 +130,7 @@ impl Filter {
                 let fine = bilinear::prepare(fp.center, fine, layout, planner);
                 Prepared::Trilinear(coarse, fine, weight)
             }
-            Filter::Box => Prepared::Box(area::own_level(fp, layout)),
+            Filter::Box => Prepared::Box(area::Lookup::new(fp, layout)),
             Filter::Gaussian => Prepared::Gaussian(gaussian::ellipse(fp, layout)),
             Filter::Reference => Prepared::Reference(Box::new(reference::Grid::new(fp, layout))),
         }
@@ -188,7 +190,7 @@ pub enum Prepared {
     Point(Taps),
     Bilinear(Taps),
     Trilinear(Taps, Taps, f32),
-    Box(Footprint),
+    Box(area::Lookup),
     Gaussian(gaussian::Ellipse),
     Reference(Box<reference::Grid>),
 }
@@ -246,9 +248,19 @@ impl Prepared {
                     fine.touch(layout, f);
                 }
             }
-            Prepared::Box(fp) => area::touch(fp, layout, f),
+            Prepared::Box(b) => b.touch(layout, f),
             Prepared::Gaussian(e) => e.touch(layout, f),
             Prepared::Reference(g) => g.touch(layout, f),
+        }
+    }
+
+    /// Calls `f(level, x, y)` for every tile whose row integrals `eval`
+    /// would use (box lookups; see [`integral`]), so that a batch can make
+    /// them first.
+    #[inline]
+    pub fn integrated_tiles(&self, layout: &Pyramid, f: &mut impl FnMut(u32, u64, u64)) {
+        if let Prepared::Box(b) = self {
+            b.integrated_tiles(layout, f);
         }
     }
 
@@ -270,7 +282,7 @@ impl Prepared {
                 }
                 mix(a, bilinear::eval(fine, layout, source), *weight)
             }
-            Prepared::Box(fp) => area::eval(fp, layout, source, scratch),
+            Prepared::Box(b) => b.eval(layout, source, scratch),
             Prepared::Gaussian(e) => e.eval(layout, source),
             Prepared::Reference(g) => g.eval(layout, source),
         }
@@ -344,19 +356,23 @@ pub(crate) mod tests {
     /// Everything `eval` reads is listed by `touch`: a source holding only
     /// those tiles gives the same answer as one holding every tile.
     fn touch_covers_eval(filter: Filter, layout: Layout, quad: Quad) -> Result<(), TestCaseError> {
-        let full = Synthetic::new(layout, hashed_texel);
+        let full = Synthetic::integrated(layout, hashed_texel);
         let Some(fp) = footprint::footprint(&quad, level0(&layout), layout.max_level(), 32.0)
         else {
             return Ok(());
         };
         let mut keys = std::collections::HashMap::new();
         filter.touch(&fp, &Pyramid::new(layout), &mut |l, x, y| {
-            keys.insert((l, x, y), full.tile(l, x, y));
+            keys.insert((l, x, y), (full.tile(l, x, y), full.integrals(l, x, y)));
         });
-        struct Only<'a>(std::collections::HashMap<(u32, u64, u64), Option<&'a [u8]>>);
+        type Held<'a> = (Option<&'a [u8]>, Option<&'a integral::RowIntegrals>);
+        struct Only<'a>(std::collections::HashMap<(u32, u64, u64), Held<'a>>);
         impl TileSource for Only<'_> {
             fn tile(&self, level: u32, x: u64, y: u64) -> Option<&[u8]> {
-                self.0.get(&(level, x, y)).copied().flatten()
+                self.0.get(&(level, x, y)).and_then(|t| t.0)
+            }
+            fn integrals(&self, level: u32, x: u64, y: u64) -> Option<&integral::RowIntegrals> {
+                self.0.get(&(level, x, y)).and_then(|t| t.1)
             }
         }
         let mut scratch = Scratch::default();
@@ -394,7 +410,7 @@ pub(crate) mod tests {
             })
     }
 
-    const WRAPS: [WrapMode; 3] = [WrapMode::Periodic, WrapMode::Clamp, WrapMode::Black];
+    pub(crate) const WRAPS: [WrapMode; 3] = [WrapMode::Periodic, WrapMode::Clamp, WrapMode::Black];
 
     /// Finite quads of any size and place: 1e-300 to 1e300 wide, centred up
     /// to 1e300 away, up to 1e6 anisotropic.
@@ -432,7 +448,7 @@ pub(crate) mod tests {
             quad in extreme_quads(), f in 0usize..6, wu in 0usize..3, wv in 0usize..3,
         ) {
             let layout = world([WRAPS[wu], WRAPS[wv]]);
-            let source = Synthetic::new(layout, hashed_texel);
+            let source = Synthetic::integrated(layout, hashed_texel);
             let fp = footprint::footprint(&quad, level0(&layout), layout.max_level(), 32.0).unwrap();
             let got = Filter::ALL[f].eval(&fp, &Pyramid::new(layout), &source, &mut Scratch::default());
             for c in 0..4 {

@@ -1,0 +1,289 @@
+//! Row integrals of a tile, so that a box average costs the rows a quad spans
+//! rather than the texels it covers.
+//!
+//! By Green's theorem the sum of a function `f` over a polygon is the
+//! boundary integral `∮ F dy`, where `F(x, y)` is `f` integrated along its
+//! row from the row's start. Texels are constant squares, so along a row `F`
+//! is piecewise linear and its integral `G` piecewise quadratic: a table of
+//! `G` at the texel corners of every row gives the integral of `F` over any
+//! stretch of a row at once, and each edge of the polygon costs one step per
+//! row it crosses. The sums are exactly those of weighing each texel by the
+//! area of it the polygon covers (see `coverage`, the reference the tests
+//! hold this to), up to rounding.
+//!
+//! The table is in `f64`: `G` grows with the square of the row's length (to
+//! about 35,000 across a tile), and differences of nearby values of it are
+//! what the sums are made of.
+
+use super::round::floor;
+use crate::colour::decode;
+
+/// `G` of every pixel row of one tile, at the `side + 1` texel corners of
+/// the row, per channel (premultiplied linear RGBA).
+#[derive(Debug)]
+pub struct RowIntegrals {
+    side: usize,
+    corners: Box<[[f64; 4]]>,
+}
+
+impl RowIntegrals {
+    /// The table of a tile's `side × side` RGBA8 pixels (texels decoded to
+    /// linear light, as the filters read them).
+    pub fn new(texels: &[u8], side: usize) -> RowIntegrals {
+        let mut corners = Vec::with_capacity((side + 1) * side);
+        // (`max`: a zero side has no rows, and `chunks_exact` no zero chunks.)
+        for row in texels.chunks_exact(side.max(1) * 4).take(side) {
+            // `along` is F at the texel's left corner; `g` is G there.
+            let (mut g, mut along) = ([0.0f64; 4], [0.0f64; 4]);
+            corners.push(g);
+            for p in row.as_chunks::<4>().0 {
+                let t = decode(*p);
+                for k in 0..4 {
+                    let t = t[k] as f64;
+                    g[k] += along[k] + 0.5 * t;
+                    along[k] += t;
+                }
+                corners.push(g);
+            }
+        }
+        // A short buffer (never from the cache, whose tiles are whole) gives
+        // the rows it has; the rest stay zero, as missing texels read.
+        corners.resize((side + 1) * side, [0.0; 4]);
+        RowIntegrals {
+            side,
+            corners: corners.into_boxed_slice(),
+        }
+    }
+
+    /// Memory the table holds.
+    pub fn bytes(&self) -> usize {
+        std::mem::size_of_val(&*self.corners) + std::mem::size_of::<RowIntegrals>()
+    }
+
+    /// The sum over a closed polygon (either winding; the sign follows it)
+    /// of the texels under it, each weighted by the area of it covered:
+    /// `∮ F dy`, per channel. Vertices are in pixel coordinates of the tile
+    /// (pixel `(i, j)` covers `[i, i + 1) × [j, j + 1)`) and must lie in
+    /// `[0, side]²`; `texels` are the tile's, as given to [`RowIntegrals::new`].
+    #[inline(always)]
+    pub fn boundary(&self, texels: &[u8], verts: &[[f64; 2]]) -> [f64; 4] {
+        let mut sum = [0.0f64; 4];
+        for k in 0..verts.len() {
+            self.edge(texels, verts[k], verts[(k + 1) % verts.len()], &mut sum);
+        }
+        sum
+    }
+
+    /// One edge's part of [`RowIntegrals::boundary`]: row by row, the rise
+    /// within the row times the mean of `F` over the stretch it crosses.
+    #[inline(always)]
+    fn edge(&self, texels: &[u8], p: [f64; 2], q: [f64; 2], sum: &mut [f64; 4]) {
+        if p[1] == q[1] || self.side == 0 {
+            return;
+        }
+        let (lo, hi, sign) = if p[1] < q[1] {
+            (p, q, 1.0)
+        } else {
+            (q, p, -1.0)
+        };
+        let dxdy = (hi[0] - lo[0]) / (hi[1] - lo[1]);
+        let side = self.side as f64;
+        // Rows the edge crosses, within the tile (vertices outside it are a
+        // caller's error; they are clamped rather than read out of bounds).
+        let first = floor(lo[1].clamp(0.0, side)) as usize;
+        let end = (floor(hi[1].clamp(0.0, side)) as usize + 1).min(self.side);
+        let (mut y0, mut x0) = (lo[1], lo[0]);
+        let mut acc = [0.0f64; 4];
+        let stride = self.side + 1;
+        let last_texel = (self.side - 1) as f64;
+        // The row's top, counted along (no conversion per row).
+        let mut top = first as f64;
+        for row in first..end {
+            top += 1.0;
+            let corners = &self.corners[row * stride..(row + 1) * stride];
+            let pixels = texels
+                .get(row * self.side * 4..(row + 1) * self.side * 4)
+                .unwrap_or_default();
+            let last = hi[1] <= top;
+            let (y1, x1) = if last {
+                (hi[1], hi[0])
+            } else {
+                (top, lo[0] + (top - lo[1]) * dxdy)
+            };
+            let mean = mean_along(corners, pixels, last_texel, x0, x1);
+            let rise = y1 - y0;
+            for k in 0..4 {
+                acc[k] += rise * mean[k];
+            }
+            if last {
+                break;
+            }
+            (y0, x0) = (y1, x1);
+        }
+        for k in 0..4 {
+            sum[k] += sign * acc[k];
+        }
+    }
+}
+
+/// The mean of `F` over `[a, b]` (either order) along a row: `corners` are
+/// the row's `G` at its texel corners, `pixels` its texels, `last` the
+/// index of its last texel.
+#[inline(always)]
+fn mean_along(corners: &[[f64; 4]], pixels: &[u8], last: f64, a: f64, b: f64) -> [f64; 4] {
+    let (a, b) = if a <= b { (a, b) } else { (b, a) };
+    let (i, left) = cell(a, last);
+    let (g0, g1, t) = at(corners, pixels, i);
+    if b <= left + 1.0 {
+        // Within one texel F is linear: its mean is its value midway.
+        let f = 0.5 * (a + b) - left;
+        return std::array::from_fn(|k| g1[k] - g0[k] + (f - 0.5) * t[k]);
+    }
+    let ga = integral(g0, g1, t, a - left);
+    let (j, right) = cell(b, last);
+    let (h0, h1, u) = at(corners, pixels, j);
+    let gb = integral(h0, h1, u, b - right);
+    let scale = 1.0 / (b - a);
+    std::array::from_fn(|k| (gb[k] - ga[k]) * scale)
+}
+
+/// `G` at `f` (in `[0, 1]`) across a texel, from `G` at its corners and the
+/// texel.
+#[inline(always)]
+fn integral(g0: [f64; 4], g1: [f64; 4], t: [f64; 4], f: f64) -> [f64; 4] {
+    let bend = 0.5 * f * (1.0 - f);
+    std::array::from_fn(|k| g0[k] + f * (g1[k] - g0[k]) - bend * t[k])
+}
+
+/// The texel holding `x` along a row whose last texel is `last` (that one
+/// for `x` at the row's end, the first for `x` before its start), as an
+/// index and as the number.
+#[inline(always)]
+fn cell(x: f64, last: f64) -> (usize, f64) {
+    const TWO_52: f64 = (1u64 << 52) as f64;
+    // Comparisons rather than `clamp`, written so that NaN takes 0 or
+    // `last`: an index out of the row is never made.
+    let x = if x > 0.0 { x } else { 0.0 };
+    let whole = floor(x);
+    let whole = if whole <= last { whole } else { last };
+    // A whole number below 2^52 is the low bits of itself plus 2^52 (less
+    // than a saturating conversion costs).
+    let index = (whole + TWO_52).to_bits().wrapping_sub(TWO_52.to_bits()) as usize;
+    (index, whole)
+}
+
+/// `G` at texel `i`'s left and right corners, and the texel (zero where
+/// the row has no pixels).
+#[inline(always)]
+fn at(corners: &[[f64; 4]], pixels: &[u8], i: usize) -> ([f64; 4], [f64; 4], [f64; 4]) {
+    let t = match pixels.as_chunks::<4>().0.get(i) {
+        Some(p) => decode(*p).map(f64::from),
+        None => [0.0; 4],
+    };
+    (corners[i], corners[i + 1], t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::filter::coverage::tests::clipped_area;
+    use proptest::prelude::*;
+
+    const SIDE: usize = 12;
+
+    fn texels(seed: u64) -> Vec<u8> {
+        (0..SIDE * SIDE)
+            .flat_map(|k| {
+                let h = (k as u64 ^ seed).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+                let a = (h >> 56) as u8;
+                // Premultiplied: no channel above alpha.
+                [
+                    (h >> 8) as u8 % (a.max(1)),
+                    (h >> 16) as u8 % (a.max(1)),
+                    (h >> 24) as u8 % (a.max(1)),
+                    a,
+                ]
+            })
+            .collect()
+    }
+
+    /// Each texel weighted by its clipped area, summed: the definition.
+    fn naive(texels: &[u8], poly: &[[f64; 2]]) -> [f64; 4] {
+        let mut sum = [0.0; 4];
+        for j in 0..SIDE {
+            for i in 0..SIDE {
+                let w = clipped_area(poly, i as f64, j as f64);
+                let p = (j * SIDE + i) * 4;
+                let t = decode([texels[p], texels[p + 1], texels[p + 2], texels[p + 3]]);
+                for k in 0..4 {
+                    sum[k] += w * t[k] as f64;
+                }
+            }
+        }
+        sum
+    }
+
+    proptest! {
+        #[test]
+        fn boundary_sums_are_the_covered_areas_sums(
+            seed in any::<u64>(),
+            cx in 4.0f64..8.0, cy in 4.0f64..8.0,
+            ax in -4.0f64..4.0, ay in -4.0f64..4.0, bx in -4.0f64..4.0, by in -4.0f64..4.0,
+            snap in 0u8..4,
+        ) {
+            let tex = texels(seed);
+            let table = RowIntegrals::new(&tex, SIDE);
+            // Corners on texel borders and axis-aligned edges are the
+            // special cases of the row walk: snap some (the centre to a
+            // whole number and the axes to even ones keep a parallelogram).
+            let (x, y) = (snap & 1 != 0, snap & 2 != 0);
+            let whole = |v: f64, on: bool| if on { v.round() } else { v };
+            let even = |v: f64, on: bool| if on { 2.0 * (0.5 * v).round() } else { v };
+            let (cx, ax, bx) = (whole(cx, x), even(ax, x), even(bx, x));
+            let (cy, ay, by) = (whole(cy, y), even(ay, y), even(by, y));
+            let p = |s: f64, t: f64| [cx + 0.5 * (s * ax + t * bx), cy + 0.5 * (s * ay + t * by)];
+            let poly = [p(-1.0, -1.0), p(1.0, -1.0), p(1.0, 1.0), p(-1.0, 1.0)];
+            let area = 0.5 * (0..4).map(|k| {
+                let (a, b) = (poly[k], poly[(k + 1) % 4]);
+                a[0] * b[1] - b[0] * a[1]
+            }).sum::<f64>();
+            let got = table.boundary(&tex, &poly);
+            let want = naive(&tex, &poly);
+            for k in 0..4 {
+                // ∮ F dy has the polygon's orientation; the covered areas have none.
+                prop_assert!((got[k] * area.signum() - want[k]).abs() < 1e-9, "channel {}: {:?} vs {:?}", k, got, want);
+            }
+        }
+
+        #[test]
+        fn axis_aligned_rectangles_sum_their_texels(seed in any::<u64>(), x0 in 0usize..SIDE, y0 in 0usize..SIDE, w in 1usize..6, h in 1usize..6) {
+            let tex = texels(seed);
+            let table = RowIntegrals::new(&tex, SIDE);
+            let (x1, y1) = ((x0 + w).min(SIDE), (y0 + h).min(SIDE));
+            let (fx0, fy0, fx1, fy1) = (x0 as f64, y0 as f64, x1 as f64, y1 as f64);
+            let got = table.boundary(&tex, &[[fx0, fy0], [fx1, fy0], [fx1, fy1], [fx0, fy1]]);
+            let mut want = [0.0f64; 4];
+            for j in y0..y1 {
+                for i in x0..x1 {
+                    let p = (j * SIDE + i) * 4;
+                    let t = decode([tex[p], tex[p + 1], tex[p + 2], tex[p + 3]]);
+                    for k in 0..4 {
+                        want[k] += t[k] as f64;
+                    }
+                }
+            }
+            for k in 0..4 {
+                prop_assert!((got[k] - want[k]).abs() < 1e-9, "{:?} vs {:?}", got, want);
+            }
+        }
+    }
+
+    #[test]
+    fn a_tile_of_no_side_sums_nothing() {
+        let table = RowIntegrals::new(&[], 0);
+        assert_eq!(
+            table.boundary(&[], &[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]),
+            [0.0; 4]
+        );
+    }
+}
