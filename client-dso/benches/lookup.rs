@@ -34,6 +34,27 @@ fn grid(layout: &Layout, level: u32, i0: f64, j0: f64, size: f64, stretch: f64) 
     quads
 }
 
+/// Turns each quad by `angle` about its centre, in texels of `level` (a
+/// texel is square there; in u and v it is not).
+fn turn(layout: &Layout, level: u32, quads: &mut [Quad], angle: f64) {
+    let s = layout.level_size(level);
+    let (w, h) = (s.width as f64, s.height as f64);
+    let (sin, cos) = angle.sin_cos();
+    for q in quads {
+        let c = [
+            q.iter().map(|p| p[0]).sum::<f64>() / 4.0 * w,
+            q.iter().map(|p| p[1]).sum::<f64>() / 4.0 * h,
+        ];
+        for p in q.iter_mut() {
+            let (x, y) = (p[0] * w - c[0], p[1] * h - c[1]);
+            *p = [
+                (c[0] + cos * x - sin * y) / w,
+                (c[1] + sin * x + cos * y) / h,
+            ];
+        }
+    }
+}
+
 /// An L1 holding every tile the grid needs (pseudo-random texels).
 fn filled_cache(texture: &Texture, filter: Filter, quads: &[Quad]) -> TileCache {
     let cache = TileCache::new(1 << 30);
@@ -128,7 +149,13 @@ fn l1_hits(c: &mut Criterion) {
         ("bilinear_across_tiles", Filter::Bilinear, 1.0),
         ("gaussian_across_tiles", Filter::Gaussian, 1.0),
     ];
-    for (name, filter, stretch) in cases.into_iter().chain(across) {
+    // The anisotropic grids again, turned 30° on the texture: the box then
+    // crosses more rows than the quad is wide (its cost is per row).
+    let turned = [
+        ("box_aniso8_turned", Filter::Box, 8.0),
+        ("gaussian_aniso8_turned", Filter::Gaussian, 8.0),
+    ];
+    for (name, filter, stretch) in cases.into_iter().chain(across).chain(turned) {
         // Level 6, micropolygons 1.3 texels across (trilinear blends levels
         // 6 and 7) inside tile (3, 3) (aniso: stretched along u); or, as a
         // fraction of a renderer's grids do, across the corner of four tiles.
@@ -137,7 +164,10 @@ fn l1_hits(c: &mut Criterion) {
         } else {
             (800.5, 810.25)
         };
-        let quads = grid(&layout, 6, start.0, start.1, 1.3, stretch);
+        let mut quads = grid(&layout, 6, start.0, start.1, 1.3, stretch);
+        if name.ends_with("turned") {
+            turn(&layout, 6, &mut quads, 30f64.to_radians());
+        }
         let cache = filled_cache(&texture, filter, &quads);
         let mut out = vec![[0.0f32; 4]; quads.len()];
         let settings = Settings::new(filter);

@@ -240,7 +240,8 @@ fn run_with(
         };
         let lookup = settings.filter.prepare_with(&fp, layout, &mut planner);
         let mut ready = true;
-        lookup.touch(layout, &mut |level, x, y| {
+        // The batch makes the row integrals before it filters (below).
+        lookup.touch_integrating(layout, &mut |level, x, y| {
             ready &= tiles.resolve((level, x, y), texture.id, cache, missing);
         });
         if ready {

@@ -70,6 +70,16 @@ impl Lookup {
         }
     }
 
+    /// [`Lookup::touch`] for a reader that makes the row integrals of
+    /// [`Lookup::integrated_tiles`] before it filters: then the slices are
+    /// not read.
+    pub(super) fn touch_integrating(&self, layout: &Pyramid, f: &mut impl FnMut(u32, u64, u64)) {
+        match &self.whole {
+            Some(whole) => whole.tiles(layout, self.fp.level, f),
+            None => slices_touch(&self.fp, layout, f),
+        }
+    }
+
     pub(super) fn touch(&self, layout: &Pyramid, f: &mut impl FnMut(u32, u64, u64)) {
         // The sum from row integrals, and the slices it falls back to where
         // a source has none.

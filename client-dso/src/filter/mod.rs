@@ -254,6 +254,17 @@ impl Prepared {
         }
     }
 
+    /// As [`Prepared::touch`], for a reader that makes the row integrals of
+    /// the tiles [`Prepared::integrated_tiles`] lists before it calls `eval`
+    /// (as the batch does): a box lookup summed from them reads nothing else.
+    #[inline]
+    pub fn touch_integrating(&self, layout: &Pyramid, f: &mut impl FnMut(u32, u64, u64)) {
+        match self {
+            Prepared::Box(b) => b.touch_integrating(layout, f),
+            _ => self.touch(layout, f),
+        }
+    }
+
     /// Calls `f(level, x, y)` for every tile whose row integrals `eval`
     /// would use (box lookups; see [`integral`]), so that a batch can make
     /// them first.
