@@ -212,10 +212,13 @@ fn run_with(
             && general > INCOHERENT_AFTER
             && general * 4 > index
         {
-            let kind = k;
-            resolve_ahead(
-                kind, texture, settings, quads, lanes, index, tiles, cache, ahead,
-            );
+            let resolve = match k {
+                hot::POINT => resolve_ahead::<{ hot::POINT }>,
+                hot::BILINEAR => resolve_ahead::<{ hot::BILINEAR }>,
+                hot::TRILINEAR => resolve_ahead::<{ hot::TRILINEAR }>,
+                _ => resolve_ahead::<{ hot::GAUSSIAN }>,
+            };
+            resolve(texture, settings, quads, lanes, index, tiles, cache, ahead);
             ahead_from = Some(index);
             continue;
         }
@@ -334,7 +337,7 @@ impl Lanes {
 
 /// Lookups of a batch through the general path after which, if they are
 /// more than a quarter of those so far, the rest are resolved ahead.
-const INCOHERENT_AFTER: usize = 16;
+const INCOHERENT_AFTER: usize = 4;
 
 /// A lookup's tiles resolved ahead, each with the byte of its first texel.
 type Ahead = [Option<(Hot, usize)>; 2];
@@ -377,8 +380,7 @@ fn ahead_one(
 /// whose texels no tile at hand holds whole gets `[None; 2]` and takes the
 /// general path.
 #[allow(clippy::too_many_arguments)]
-fn resolve_ahead(
-    kind: u8,
+fn resolve_ahead<const KIND: u8>(
     texture: &Texture,
     settings: &Settings,
     quads: &[Quad],
@@ -393,7 +395,7 @@ fn resolve_ahead(
     ahead.clear();
     for (index, quad) in quads.iter().enumerate().skip(from) {
         let mut found: Ahead = [None; 2];
-        if let Some(reads) = hot::reads(kind, texture, settings, quad, lanes, index) {
+        if let Some(reads) = hot::reads::<KIND>(texture, settings, quad, lanes, index) {
             for (slot, (level, rect)) in found.iter_mut().zip(reads.into_iter().flatten()) {
                 let Some(hot) = tile_at_hand(layout, level, rect, texture.id, tiles, cache) else {
                     found = [None; 2];

@@ -42,6 +42,7 @@ pub enum Plan {
 /// is read. Nearly every filter rectangle fits one tile's gutter-extended
 /// pixels; only rectangles wider than about twice the gutter, or far outside
 /// a clamped or black edge, are scattered.
+#[inline]
 pub fn plan(layout: &Pyramid, level: u32, rect: TexelRect) -> Plan {
     let size = layout.level_size(level);
     let (tiles_x, tiles_y) = layout.level_tiles(level);

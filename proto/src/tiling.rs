@@ -327,7 +327,7 @@ impl Layout {
 /// the shift (a multiple of `n`) that moves a periodic axis's indices into the
 /// level first; `None` when no single tile holds them. Takes the level's sizes
 /// as numbers so a caller on a hot path can keep them.
-#[inline]
+#[inline(always)]
 pub fn tile_holding(
     i0: i64,
     i1: i64,
@@ -337,15 +337,29 @@ pub fn tile_holding(
     g: i64,
     wrap: WrapMode,
 ) -> Option<(u64, i64)> {
-    let n = n as i64;
-    if t.count_ones() == 1 && (0..n).contains(&i0) {
-        // The common case, first: a rectangle starting inside the level, in
-        // the tile of its first texel (what the search below finds first).
+    if t.count_ones() == 1 && (0..n as i64).contains(&i0) {
+        // The common case, first (inlined): a rectangle starting inside the
+        // level, in the tile of its first texel (what the search finds first).
         let x = i0 >> t.trailing_zeros();
         if i1 <= (x + 1) * t + g {
             return Some((x as u64, 0));
         }
     }
+    tile_holding_searched(i0, i1, n, tiles, t, g, wrap)
+}
+
+/// [`tile_holding`] past its common case.
+#[inline(never)]
+fn tile_holding_searched(
+    i0: i64,
+    i1: i64,
+    n: u64,
+    tiles: u64,
+    t: i64,
+    g: i64,
+    wrap: WrapMode,
+) -> Option<(u64, i64)> {
+    let n = n as i64;
     let shift = match wrap {
         WrapMode::Periodic if !(0..n).contains(&i0) => i0.checked_rem_euclid(n)?.checked_sub(i0)?,
         WrapMode::Periodic | WrapMode::Clamp | WrapMode::Black => 0,

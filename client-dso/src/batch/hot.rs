@@ -200,8 +200,8 @@ fn lookup<const KIND: u8>(hot: &Held<'_>, center: [f64; 2], lod: f64) -> Option<
 /// The texel rectangles (with their levels) a lookup of `KIND` reads, the
 /// same the hot path checks, so that tiles holding them can be made hot
 /// ahead of it; `None` for a lookup with a non-finite corner.
-pub(super) fn reads(
-    kind: u8,
+#[inline(always)]
+pub(super) fn reads<const KIND: u8>(
     texture: &Texture,
     settings: &Settings,
     quad: &Quad,
@@ -209,7 +209,7 @@ pub(super) fn reads(
     index: usize,
 ) -> Option<[Option<(u32, TexelRect)>; 2]> {
     let layout = &texture.pyramid;
-    if kind == GAUSSIAN {
+    if KIND == GAUSSIAN {
         let e = match lanes.ellipses.get(index) {
             Some(e) => e,
             None => ellipse(texture, settings, quad)?,
@@ -238,7 +238,7 @@ pub(super) fn reads(
             },
         ))
     };
-    Some(match kind {
+    Some(match KIND {
         POINT => [rect((lod + 0.5) as u32, 0.0, 1), None],
         BILINEAR => [rect((lod + 0.5) as u32, 0.5, 2), None],
         _ => {

@@ -309,18 +309,21 @@ impl Ellipse {
         // Sums in f32: at most a few hundred weights, each below 1.
         let mut sum = [0.0f32; 4];
         let mut total = 0.0f32;
-        self.spans(|j, i0, i1, dy| {
-            let dx = i0 as f64 + 0.5 - self.center[0];
-            // r² along the row by differences: going from dx to dx + 1 adds
-            // ca (2 dx + 1) + cb dy, which itself grows by 2 ca.
-            let r2 = (ca * dx + cb * dy) * dx + cc * dy * dy;
-            let step = ca * (2.0 * dx + 1.0) + cb * dy;
-            let (row_sum, row_total) = weigh_row(row(j, i0, i1), (r2, step, 2.0 * ca));
-            for k in 0..4 {
-                sum[k] += row_sum[k];
-            }
-            total += row_total;
-        });
+        self.spans(
+            #[inline(always)]
+            |j, i0, i1, dy| {
+                let dx = i0 as f64 + 0.5 - self.center[0];
+                // r² along the row by differences: going from dx to dx + 1 adds
+                // ca (2 dx + 1) + cb dy, which itself grows by 2 ca.
+                let r2 = (ca * dx + cb * dy) * dx + cc * dy * dy;
+                let step = ca * (2.0 * dx + 1.0) + cb * dy;
+                let (row_sum, row_total) = weigh_row(row(j, i0, i1), (r2, step, 2.0 * ca));
+                for k in 0..4 {
+                    sum[k] += row_sum[k];
+                }
+                total += row_total;
+            },
+        );
         if !(total > 0.0 && total < f32::INFINITY) {
             let (i, j) = self.nearest();
             return decode(texel(i, j));
