@@ -228,19 +228,33 @@ impl Ellipse {
         // to the rectangle's first column, where the numbers are small and
         // non-negative once clamped (so truncation is the floor).
         let origin = self.center[0] - 0.5 - x0 as f64 + 1.0;
-        for j in self.rect.y0..self.rect.y1 {
-            let dy = j as f64 + 0.5 - self.center[1];
-            let disc = four_ca - narrowing * dy * dy;
-            // A row the ellipse misses (or a NaN) has no span.
-            if disc > 0.0 {
+        // The spans of `ROWS` rows first, then their texels: the square
+        // roots of a group run side by side, not each after the last row's
+        // texels. (Groups of 8 made thin ellipses turned across rows faster
+        // still, and round ones, 3 to 5 rows high, slower.)
+        const ROWS: usize = 4;
+        let mut j0 = self.rect.y0;
+        while j0 < self.rect.y1 {
+            let mut spans = [(0i64, 0i64, 0.0f64); ROWS];
+            for (k, span) in spans.iter_mut().enumerate() {
+                let dy = (j0 + k as i64) as f64 + 0.5 - self.center[1];
+                let disc = four_ca - narrowing * dy * dy;
+                // A row the ellipse misses (or a NaN) has no span: a
+                // negative root makes a > b.
+                let root = if disc > 0.0 { disc.sqrt() } else { -1.0 };
                 let mid = origin - cb * dy * half_inverse;
-                let half = disc.sqrt() * half_inverse;
+                let half = root * half_inverse;
                 let a = (mid - half).max(0.0) as i64;
                 let b = (mid + half).clamp(0.0, width) as i64;
+                *span = (a, b, dy);
+            }
+            let rows = self.rect.y1.saturating_sub(j0).min(ROWS as i64) as usize;
+            for (k, &(a, b, dy)) in spans.iter().take(rows).enumerate() {
                 if a < b {
-                    f(j, x0 + a, x0 + b, dy);
+                    f(j0 + k as i64, x0 + a, x0 + b, dy);
                 }
             }
+            j0 += ROWS as i64;
         }
     }
 
