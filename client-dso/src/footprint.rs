@@ -456,7 +456,9 @@ pub(crate) fn area_lane(
     let (major, minor) = if la >= lb { (a, b) } else { (b, a) };
     // `level_and_probes_from` where both lengths are roots and the widened
     // minor extent is a positive normal number (at least the major's / 64).
-    let length = la.sqrt().max(lb.sqrt());
+    // One root: the larger of two correctly rounded roots is the root of
+    // the larger, bit for bit.
+    let length = la.max(lb).sqrt();
     let extent = (cross(at, bt).abs() / length).max(length / max_anisotropy);
     let level = (1023 - ((extent.to_bits() >> 52) & 0x7ff) as i64).clamp(0, max_level as i64);
     let center = [
