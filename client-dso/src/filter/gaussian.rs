@@ -235,23 +235,29 @@ impl Ellipse {
         const ROWS: usize = 4;
         let mut j0 = self.rect.y0;
         while j0 < self.rect.y1 {
-            let mut spans = [(0i64, 0i64, 0.0f64); ROWS];
-            for (k, span) in spans.iter_mut().enumerate() {
-                let dy = (j0 + k as i64) as f64 + 0.5 - self.center[1];
+            // Side by side: one array per field, and whole numbers from
+            // floats without a saturating conversion (every number is
+            // clamped into the rectangle first; NaN takes 0).
+            let (mut starts, mut ends, mut dys) = ([0i64; ROWS], [0i64; ROWS], [0.0f64; ROWS]);
+            let first = j0 as f64;
+            for k in 0..ROWS {
+                // (`first + k`: the row's index, exactly.)
+                let dy = (first + k as f64) + 0.5 - self.center[1];
                 let disc = four_ca - narrowing * dy * dy;
                 // A row the ellipse misses (or a NaN) has no span: a
                 // negative root makes a > b.
                 let root = if disc > 0.0 { disc.sqrt() } else { -1.0 };
                 let mid = origin - cb * dy * half_inverse;
                 let half = root * half_inverse;
-                let a = (mid - half).max(0.0) as i64;
-                let b = (mid + half).clamp(0.0, width) as i64;
-                *span = (a, b, dy);
+                starts[k] = index_small((mid - half).max(0.0).min(width));
+                ends[k] = index_small((mid + half).max(0.0).min(width));
+                dys[k] = dy;
             }
             let rows = self.rect.y1.saturating_sub(j0).min(ROWS as i64) as usize;
-            for (k, &(a, b, dy)) in spans.iter().take(rows).enumerate() {
+            for k in 0..rows {
+                let (a, b) = (starts[k], ends[k]);
                 if a < b {
-                    f(j0 + k as i64, x0 + a, x0 + b, dy);
+                    f(j0 + k as i64, x0 + a, x0 + b, dys[k]);
                 }
             }
             j0 += ROWS as i64;
@@ -356,7 +362,9 @@ fn weigh_row(
     mut texels: impl Iterator<Item = impl Borrow<[u8; 4]>>,
     (mut r2, mut step, bend): (f64, f64, f64),
 ) -> ([f32; 4], f32) {
-    let (mut sum, mut total) = ([0.0f32; 4], 0.0f32);
+    // While every texel is opaque, the weights' total is the alpha channel's
+    // sum (each weight times 1, added in the same order): not kept twice.
+    let mut sum = [0.0f32; 4];
     while let Some(p) = texels.next() {
         // Read by reference, byte by byte (a copy is one load, then shifts).
         let p = p.borrow();
@@ -364,7 +372,7 @@ fn weigh_row(
         r2 += step;
         step += bend;
         if p[3] != 255 {
-            return weigh_translucent(*p, w, texels, (r2, step, bend), (sum, total));
+            return weigh_translucent(*p, w, texels, (r2, step, bend), (sum, sum[3]));
         }
         // `decode` of an opaque texel.
         let p = [
@@ -376,9 +384,8 @@ fn weigh_row(
         for k in 0..4 {
             sum[k] += w * p[k];
         }
-        total += w;
     }
-    (sum, total)
+    (sum, sum[3])
 }
 
 /// [`weigh_row`] from texel `p` (of weight `w`) on, given the sums so far.
