@@ -41,7 +41,7 @@ pub(crate) fn ellipse(fp: &Footprint, layout: &Pyramid) -> Ellipse {
     let center = texels(layout, level, fp.center);
     let a = texels(layout, level, fp.major);
     let b = texels(layout, level, fp.minor);
-    let (conic, [hx, hy]) = conic(a, b, fp.max_anisotropy);
+    let (conic, [hx, hy]) = conic(a, b, floor_ratio(fp.max_anisotropy));
     Ellipse {
         level,
         center,
@@ -51,12 +51,12 @@ pub(crate) fn ellipse(fp: &Footprint, layout: &Pyramid) -> Ellipse {
 }
 
 /// The conic of the ellipse of half-axes `a/2`, `b/2` (texels) with its
-/// eigenvalues raised as [`Ellipse`] says, and its bounding box's
-/// half-extents `(√Σxx, √Σyy)`. Without branches (both sides of each choice
+/// eigenvalues raised as [`Ellipse`] says (`floor_ratio` the cap's, see
+/// [`floor_ratio`]), and its bounding box's half-extents `(√Σxx, √Σyy)`. Without branches (both sides of each choice
 /// are computed, then one is taken), so that [`Ellipses::compute`] runs
 /// lookups side by side.
 #[inline(always)]
-fn conic(a: [f64; 2], b: [f64; 2], max_anisotropy: f64) -> ([f64; 3], [f64; 2]) {
+fn conic(a: [f64; 2], b: [f64; 2], floor_ratio: f64) -> ([f64; 3], [f64; 2]) {
     // Σ = J Jᵀ with half-axes.
     let p = 0.25 * (a[0] * a[0] + b[0] * b[0]);
     let q = 0.25 * (a[0] * a[1] + b[0] * b[1]);
@@ -74,22 +74,17 @@ fn conic(a: [f64; 2], b: [f64; 2], max_anisotropy: f64) -> ([f64; 3], [f64; 2]) 
     };
     let sigma = (p, q, r);
     let (big, small) = eigenvalues(sigma);
-    let floor = big / (max_anisotropy * max_anisotropy);
-    let capped = raise(sigma, (big, small), floor);
-    let capping = small < floor && big > small;
-    let sigma = if capping { capped } else { sigma };
-    let (big, small) = if capping {
-        eigenvalues(capped)
-    } else {
-        (big, small)
-    };
-    // Raise the eigenvalues to the reconstruction's: all of Σ when the
-    // larger is below it, else the smaller along its eigenvector.
-    let widened = raise(sigma, (big, small), RECONSTRUCTION);
+    // The smaller eigenvalue is raised once, to the larger of the cap's
+    // floor and the reconstruction's (two raises along the same
+    // eigenvector are one); all of Σ when the larger is below the
+    // reconstruction.
+    let floor = big * floor_ratio;
+    let target = floor.max(RECONSTRUCTION);
+    let raised = raise(sigma, (big, small), target);
     let (p, q, r) = if !(big >= RECONSTRUCTION) {
         (RECONSTRUCTION, 0.0, RECONSTRUCTION)
-    } else if small < RECONSTRUCTION && big > small {
-        widened
+    } else if small < target && big > small {
+        raised
     } else {
         sigma
     };
@@ -103,6 +98,13 @@ fn conic(a: [f64; 2], b: [f64; 2], max_anisotropy: f64) -> ([f64; 3], [f64; 2]) 
         [1.0, 0.0, 1.0]
     };
     (conic, [p.sqrt(), r.sqrt()])
+}
+
+/// The smallest eigenvalue an ellipse keeps, as a fraction of its largest:
+/// `1 / max_anisotropy²` (a product per lookup, not a division).
+#[inline(always)]
+fn floor_ratio(max_anisotropy: f64) -> f64 {
+    1.0 / (max_anisotropy * max_anisotropy)
 }
 
 /// Texel centres (i + ½) within `center ± half`, `index` the texel index.
@@ -141,6 +143,7 @@ impl Ellipses {
         width: f64,
     ) {
         let max_anisotropy = footprint::anisotropy_cap(max_anisotropy);
+        let floor_ratio = floor_ratio(max_anisotropy);
         let max_level = layout.max_level();
         // Indexed by a level clamped to the contract's limit: no bounds check.
         let mut scales = [[0.0f64; 2]; MAX_LEVEL_LIMIT as usize + 1];
@@ -170,7 +173,7 @@ impl Ellipses {
             let center = [center[0] * s[0], center[1] * s[1]];
             let a = [major[0] * s[0], major[1] * s[1]];
             let b = [minor[0] * s[0], minor[1] * s[1]];
-            let (conic, half) = conic(a, b, max_anisotropy);
+            let (conic, half) = conic(a, b, floor_ratio);
             // `index` where its arguments are small, as they are unless the
             // level is very fine (2^40 texels) and the centre far out.
             let small = |x: f64| x.abs() < (1u64 << 51) as f64;
