@@ -512,6 +512,61 @@ mod tests {
         }
     }
 
+    /// Eigenvalues and the unit eigenvector of the larger, of a symmetric
+    /// 2 × 2 matrix `[[p, q], [q, r]]`, by the characteristic polynomial.
+    fn eigen((p, q, r): (f64, f64, f64)) -> (f64, f64, [f64; 2]) {
+        let mean = 0.5 * (p + r);
+        let spread = (0.25 * (p - r) * (p - r) + q * q).sqrt();
+        let big = mean + spread;
+        let v = if q.abs() > 1e-300 {
+            [q, big - p]
+        } else if p >= r {
+            [1.0, 0.0]
+        } else {
+            [0.0, 1.0]
+        };
+        let n = v[0].hypot(v[1]);
+        (big, mean - spread, [v[0] / n, v[1] / n])
+    }
+
+    proptest! {
+        /// The conic's ellipse is Σ = J Jᵀ with its larger eigenvalue kept
+        /// (and its axis), its smaller raised to the larger of the cap's
+        /// floor and the reconstruction's; the unit circle of variance 1 when
+        /// even the larger is below it.
+        #[test]
+        fn the_ellipse_is_sigma_with_its_smaller_eigenvalue_raised(
+            a in prop::array::uniform2(-40.0f64..40.0),
+            b in prop::array::uniform2(-40.0f64..40.0),
+            max_anisotropy in 1.0f64..64.0,
+        ) {
+            let (big, small, axis) = eigen((
+                0.25 * (a[0] * a[0] + b[0] * b[0]),
+                0.25 * (a[0] * a[1] + b[0] * b[1]),
+                0.25 * (a[1] * a[1] + b[1] * b[1]),
+            ));
+            let ([ca, cb, cc], half) = conic(a, b, floor_ratio(max_anisotropy));
+            // Σ' is the inverse of the conic's matrix [[ca, cb/2], [cb/2, cc]].
+            let det = ca * cc - 0.25 * cb * cb;
+            let sigma = (cc / det, -0.5 * cb / det, ca / det);
+            let (got_big, got_small, got_axis) = eigen(sigma);
+            let close = |x: f64, y: f64| (x - y).abs() <= 1e-9 * y.abs().max(1.0);
+            if big < RECONSTRUCTION {
+                prop_assert!(close(got_big, 1.0) && close(got_small, 1.0), "{:?}", sigma);
+            } else {
+                let want_small = small.max(big / (max_anisotropy * max_anisotropy)).max(RECONSTRUCTION);
+                prop_assert!(close(got_big, big), "{} vs {}", got_big, big);
+                prop_assert!(close(got_small, want_small), "{} vs {}", got_small, want_small);
+                if big > 1.001 * want_small {
+                    // The same major axis (up to its sign).
+                    let dot = (axis[0] * got_axis[0] + axis[1] * got_axis[1]).abs();
+                    prop_assert!(dot > 1.0 - 1e-9, "axes {:?} vs {:?}", axis, got_axis);
+                }
+            }
+            prop_assert!(close(half[0], sigma.0.sqrt()) && close(half[1], sigma.2.sqrt()));
+        }
+    }
+
     proptest! {
         #[test]
         fn index_is_the_texel_index(x in prop::num::f64::ANY, small in -1e6f64..1e6) {
