@@ -140,7 +140,8 @@ fn forked_child_gets_an_error_and_the_parent_keeps_working() {
 
 #[test]
 fn c_program_reports_an_unreachable_daemon_within_the_deadline() {
-    let endpoint = format!("127.0.0.1:{}", dead_port());
+    let dead = dead_port();
+    let endpoint = format!("127.0.0.1:{}", dead.port);
     let started = Instant::now();
     let (ok, stdout, stderr) = run_c(&conformance(), &["unreachable", &endpoint, "1000"]);
     assert!(ok, "C checks failed:\n{stderr}\n{stdout}");

@@ -19,7 +19,8 @@ fn options(endpoint: String, deadline: Duration) -> Options {
 
 #[test]
 fn nobody_listening_is_reported_within_the_deadline() {
-    let port = dead_port();
+    let dead = dead_port();
+    let port = dead.port;
     let deadline = Duration::from_millis(400);
     let started = Instant::now();
     let err = Client::connect(options(format!("127.0.0.1:{port}"), deadline)).unwrap_err();

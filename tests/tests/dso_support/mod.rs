@@ -97,10 +97,31 @@ impl Drop for ThreadDaemon {
     }
 }
 
-/// A port on 127.0.0.1 that nobody listens on (bound, then released).
-pub fn dead_port() -> u16 {
-    let listener = std::net::TcpListener::bind("127.0.0.1:0").expect("bind port 0");
-    listener.local_addr().expect("local address").port()
+/// A port on 127.0.0.1 that nobody listens on while this lives: a socket
+/// bound to it without listening holds it, so a connection is refused, and
+/// a daemon another test starts on port 0 meanwhile cannot be given it (a
+/// port bound and released at once could be, and then it answers).
+pub struct DeadPort {
+    _held: socket2::Socket,
+    pub port: u16,
+}
+
+pub fn dead_port() -> DeadPort {
+    use socket2::{Domain, Protocol, SockAddr, Socket, Type};
+    let socket =
+        Socket::new(Domain::IPV4, Type::STREAM, Some(Protocol::TCP)).expect("a TCP socket");
+    let any = std::net::SocketAddr::from(([127, 0, 0, 1], 0));
+    socket.bind(&SockAddr::from(any)).expect("bind port 0");
+    let port = socket
+        .local_addr()
+        .expect("local address")
+        .as_socket()
+        .expect("an IPv4 address")
+        .port();
+    DeadPort {
+        _held: socket,
+        port,
+    }
 }
 
 /// The workspace's target profile folder (`target/debug`), found from the
