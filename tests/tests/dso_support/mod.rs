@@ -239,6 +239,11 @@ fn compile_c_uncached(name: &str, sources: &[PathBuf], link: bool) -> PathBuf {
             vec![
                 "-L".to_owned(),
                 lib.display().to_string(),
+                // DT_RPATH, not the default DT_RUNPATH: cargo's LD_LIBRARY_PATH
+                // also names target/debug, whose libvtex_client.so is only
+                // refreshed by a build of the client alone and can be stale;
+                // RUNPATH would let it win over the library checked above.
+                "-Wl,--disable-new-dtags".to_owned(),
                 format!("-Wl,-rpath,{}", lib.display()),
                 "-lvtex_client".to_owned(),
             ]
