@@ -8,7 +8,9 @@
 //! `docs/filter-study/{study.md, vector.svg, vector.png, bitmap.svg, bitmap.png}`,
 //! prints the table, and leaves each scene's pictures (128 × 128, one per
 //! filter and method) in `target/filter-study/`. `VTEX_STUDY_SCENES=country,earth`
-//! runs only the named scenes.
+//! runs only the named scenes. Where OpenImageIO is installed
+//! (`benches/scripts/install-oiio.sh`), its TextureSystem is timed on the same
+//! lookups in the same run (`vtex_benches::oiio`).
 //!
 //! Timing: L1 hits (every tile already in the in-process cache), batches of
 //! 256 lookups (a 16 × 16 grid of micropolygons each), one thread, footprint
@@ -21,6 +23,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use vtex_benches::oiio::{self, Oiio};
 use vtex_benches::plot::{self, Point, Series};
 use vtex_client::cache::{Tile, TileCache};
 use vtex_client::colour::{self, Output};
@@ -306,12 +309,44 @@ struct Row {
     bitmap: Errors,
 }
 
+/// OpenImageIO on a scene's lookups, over a `.tx` of the bitmap's image.
+struct OiioRun {
+    scene: &'static str,
+    mode: oiio::Mode,
+    ns: f64,
+    errors: Errors,
+}
+
+/// The OpenImageIO mode that does what a vtex filter does.
+fn oiio_mode(filter: Filter) -> oiio::Mode {
+    match filter {
+        Filter::Point => oiio::Mode::Closest,
+        Filter::Bilinear => oiio::Mode::Bilinear,
+        Filter::Trilinear => oiio::Mode::Trilinear,
+        _ => oiio::Mode::Aniso,
+    }
+}
+
 /// The bitmap baseline of a texture: its level `BITMAP_LEVEL` rendered as one
 /// image, mip-mapped and cut into the texture's tiles.
-fn bitmap_of(svg: &vtexd::store::Texture, id: u64) -> (Texture, TileCache) {
+/// With `oiio`, also a `.tx` of the same image for OpenImageIO.
+fn bitmap_of(
+    svg: &vtexd::store::Texture,
+    id: u64,
+    oiio: Option<&Oiio>,
+    name: &str,
+) -> (Texture, TileCache, Option<PathBuf>) {
     let size = svg.layout.level_size(BITMAP_LEVEL);
-    let b = vtex_benches::bitmap::bitmap(svg, id, size.width, size.height).unwrap();
-    (b.texture, b.cache)
+    let Some(oiio) = oiio else {
+        let b = vtex_benches::bitmap::bitmap(svg, id, size.width, size.height).unwrap();
+        return (b.texture, b.cache, None);
+    };
+    let (b, image) =
+        vtex_benches::bitmap::bitmap_and_image(svg, id, size.width, size.height).unwrap();
+    let tx = oiio
+        .make_texture(&image, name)
+        .unwrap_or_else(|e| panic!("OpenImageIO texture of {name}: {e}"));
+    (b.texture, b.cache, Some(tx))
 }
 
 fn open(scene: &Scene) -> Arc<vtexd::store::Texture> {
@@ -338,7 +373,14 @@ fn main() {
     let out_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/filter-study");
     std::fs::create_dir_all(&out_dir).unwrap();
     let mut rows = Vec::new();
-    let mut bitmaps: Vec<(&str, Texture, TileCache)> = Vec::new();
+    let mut oiio_runs = Vec::new();
+    let mut bitmaps: Vec<(&str, Texture, TileCache, Option<PathBuf>)> = Vec::new();
+    let oiio_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/oiio");
+    let oiio = Oiio::find(&oiio_dir);
+    match &oiio {
+        Ok(_) => eprintln!("OpenImageIO {} found: timed in this run", Oiio::version()),
+        Err(why) => eprintln!("OpenImageIO not used: {why}"),
+    }
     let only = std::env::var("VTEX_STUDY_SCENES").ok();
     for (index, scene) in scenes().iter().enumerate() {
         if only
@@ -378,14 +420,29 @@ fn main() {
             save_screen(&file, values);
         };
         picture("reference", &reference);
-        if !bitmaps.iter().any(|(f, _, _)| *f == scene.file) {
+        if !bitmaps.iter().any(|(f, ..)| *f == scene.file) {
             // One bitmap per file, kept for the scenes that share it.
-            bitmaps.retain(|(f, _, _)| scenes()[index..].iter().any(|s| s.file == *f));
-            let (t, c) = bitmap_of(&svg, svg.id ^ 0xB17A);
-            bitmaps.push((scene.file, t, c));
+            bitmaps.retain(|(f, ..)| scenes()[index..].iter().any(|s| s.file == *f));
+            let name = scene.file.split('.').next().unwrap_or("texture");
+            let (t, c, tx) = bitmap_of(&svg, svg.id ^ 0xB17A, oiio.as_ref().ok(), name);
+            bitmaps.push((scene.file, t, c, tx));
         }
-        let (_, bitmap_texture, bitmap_cache) =
-            bitmaps.iter().find(|(f, _, _)| *f == scene.file).unwrap();
+        let (_, bitmap_texture, bitmap_cache, tx) =
+            bitmaps.iter().find(|(f, ..)| *f == scene.file).unwrap();
+        if let (Ok(oiio), Some(tx)) = (&oiio, tx) {
+            for mode in oiio::Mode::ALL {
+                let timed = oiio
+                    .time(tx, mode, layout.wrap(), &batches)
+                    .unwrap_or_else(|e| panic!("OpenImageIO {}: {e}", mode.name()));
+                picture(&format!("oiio-{}", mode.name()), &timed.linear);
+                oiio_runs.push(OiioRun {
+                    scene: scene.name,
+                    mode,
+                    ns: timed.ns,
+                    errors: Errors::of(&timed.linear, &reference),
+                });
+            }
+        }
         for filter in FILTERS {
             let settings = Settings::new(filter);
             let vector = run_all(&texture, &settings, &batches, &cache, &source);
@@ -425,7 +482,7 @@ fn main() {
             started.elapsed().as_secs_f64()
         );
     }
-    let report = report(&rows);
+    let report = report(&rows, oiio.as_ref().err().map(String::as_str), &oiio_runs);
     println!("{report}");
     std::fs::write(out_dir.join("study.md"), &report).unwrap();
     for (name, vector) in [("vector", true), ("bitmap", false)] {
@@ -460,7 +517,7 @@ const OIIO: [(&str, Filter, &str, f64); 5] = [
     ("anisotropic, ratio 8", Filter::Box, "~2,500", 2500.0),
 ];
 
-fn report(rows: &[Row]) -> String {
+fn report(rows: &[Row], oiio_missing: Option<&str>, oiio_runs: &[OiioRun]) -> String {
     let mut md = String::new();
     writeln!(md, "Machine: {}.\n", machine()).unwrap();
     writeln!(
@@ -518,11 +575,16 @@ fn report(rows: &[Row]) -> String {
         let (v, b) = (of(|r| r.vector_ns), of(|r| r.bitmap_ns));
         writeln!(md, "| {} | {v:.1} | {b:.1} | {:.2} |", f.name(), v / b).unwrap();
     }
+    if !oiio_runs.is_empty() {
+        oiio_report(&mut md, rows, oiio_runs);
+        return md;
+    }
     writeln!(
         md,
-        "\nAgainst OpenImageIO 2.4 (not installed here: its figures are the ones measured for the \
-         project on a 2-core machine of this kind, 1 thread, warm cache). vtex: the country \
-         scenes, coherent.\n"
+        "\nAgainst OpenImageIO 2.4 (not measured in this run: {}; its figures are the ones \
+         measured for the project on a 2-core machine of this kind, 1 thread, warm cache). vtex: \
+         the country scenes, coherent.\n",
+        oiio_missing.unwrap_or("no scene ran it")
     )
     .unwrap();
     writeln!(
@@ -555,6 +617,111 @@ fn report(rows: &[Row]) -> String {
         }
     }
     md
+}
+
+/// The table of OpenImageIO's runs beside vtex's on the same lookups.
+fn oiio_report(md: &mut String, rows: &[Row], runs: &[OiioRun]) {
+    writeln!(
+        md,
+        "\nAgainst OpenImageIO {}, measured in this run on the same lookups: its TextureSystem \
+         (one thread, warm cache, one `texture()` call per lookup with the quad's centre and its \
+         two edges as derivatives, anisotropy capped at 32 as vtex's) over a `.tx` of the \
+         bitmap's image (64 × 64 tiles, 8 bits, levels box-filtered in the stored sRGB values, \
+         as `maketx` makes them; it filters the stored values). RMSE against the same \
+         reference. \"aniso\" runs bilinear probes; OpenImageIO's default, smart-bicubic \
+         probes, is in the last table.\n",
+        Oiio::version()
+    )
+    .unwrap();
+    writeln!(
+        md,
+        "| scene | vtex filter | vector ns | RMSE ×255 | bitmap ns | RMSE ×255 | OpenImageIO | \
+         its ns | RMSE ×255 | OIIO ÷ vector time | OIIO ÷ bitmap time |"
+    )
+    .unwrap();
+    writeln!(md, "|---|---|---:|---:|---:|---:|---|---:|---:|---:|---:|").unwrap();
+    let run =
+        |scene: &str, mode: oiio::Mode| runs.iter().find(|r| r.scene == scene && r.mode == mode);
+    for r in rows {
+        let Some(o) = run(r.scene, oiio_mode(r.filter)) else {
+            continue;
+        };
+        writeln!(
+            md,
+            "| {} | {} | {:.1} | {:.2} | {:.1} | {:.2} | {} | {:.1} | {:.2} | {:.1}× | {:.1}× |",
+            r.scene,
+            r.filter.name(),
+            r.vector_ns,
+            r.vector.rmse * 255.0,
+            r.bitmap_ns,
+            r.bitmap.rmse * 255.0,
+            o.mode.name(),
+            o.ns,
+            o.errors.rmse * 255.0,
+            o.ns / r.vector_ns,
+            o.ns / r.bitmap_ns
+        )
+        .unwrap();
+    }
+    writeln!(
+        md,
+        "\nPer filter, over the scenes both ran (geometric means):\n"
+    )
+    .unwrap();
+    writeln!(
+        md,
+        "| vtex filter | vtex ns | OpenImageIO | its ns | OIIO ÷ vtex time |"
+    )
+    .unwrap();
+    writeln!(md, "|---|---:|---|---:|---:|").unwrap();
+    for f in FILTERS {
+        let pairs: Vec<(f64, f64)> = rows
+            .iter()
+            .filter(|r| r.filter == f)
+            .filter_map(|r| run(r.scene, oiio_mode(f)).map(|o| (r.vector_ns, o.ns)))
+            .collect();
+        if pairs.is_empty() {
+            continue;
+        }
+        let (v, o) = (
+            geomean(pairs.iter().map(|p| p.0)),
+            geomean(pairs.iter().map(|p| p.1)),
+        );
+        writeln!(
+            md,
+            "| {} | {v:.1} | {} | {o:.1} | {:.1}× |",
+            f.name(),
+            oiio_mode(f).name(),
+            o / v
+        )
+        .unwrap();
+    }
+    writeln!(
+        md,
+        "\nOpenImageIO's default (anisotropic, smart-bicubic probes) against vtex's `gaussian`:\n"
+    )
+    .unwrap();
+    writeln!(
+        md,
+        "| scene | gaussian ns | RMSE ×255 | aniso-bicubic ns | RMSE ×255 | OIIO ÷ vtex time |"
+    )
+    .unwrap();
+    writeln!(md, "|---|---:|---:|---:|---:|---:|").unwrap();
+    for r in rows.iter().filter(|r| r.filter == Filter::Gaussian) {
+        if let Some(o) = run(r.scene, oiio::Mode::AnisoBicubic) {
+            writeln!(
+                md,
+                "| {} | {:.1} | {:.2} | {:.1} | {:.2} | {:.1}× |",
+                r.scene,
+                r.vector_ns,
+                r.vector.rmse * 255.0,
+                o.ns,
+                o.errors.rmse * 255.0,
+                o.ns / r.vector_ns
+            )
+            .unwrap();
+        }
+    }
 }
 
 fn geomean(values: impl Iterator<Item = f64>) -> f64 {

@@ -44,6 +44,30 @@ pub fn bitmap(
     width: u64,
     height: u64,
 ) -> Result<Bitmap, String> {
+    build(svg, id, width, height, false).map(|(bitmap, _)| bitmap)
+}
+
+/// [`bitmap`], and the finest level's image it was cut from (to be given to
+/// another texture system).
+pub fn bitmap_and_image(
+    svg: &vtexd::store::Texture,
+    id: u64,
+    width: u64,
+    height: u64,
+) -> Result<(Bitmap, Image), String> {
+    match build(svg, id, width, height, true)? {
+        (bitmap, Some(image)) => Ok((bitmap, image)),
+        (_, None) => Err("the image was not kept".into()),
+    }
+}
+
+fn build(
+    svg: &vtexd::store::Texture,
+    id: u64,
+    width: u64,
+    height: u64,
+    keep_image: bool,
+) -> Result<(Bitmap, Option<Image>), String> {
     let started = Instant::now();
     let layout = svg.layout;
     let tile = layout.tile_size() as u64;
@@ -113,17 +137,19 @@ pub fn bitmap(
         height,
         rgba,
     };
+    let kept = keep_image.then(|| image.clone());
     let tiles = bitmap::pyramid_tiles(&own, id, image).map_err(|e| e.to_string())?;
     let bytes = tiles.iter().map(|t| t.texels.len() as u64).sum();
     let cache = TileCache::new(u64::MAX / 2);
     for t in tiles {
         cache.insert(Arc::clone(&t));
     }
-    Ok(Bitmap {
+    let bitmap = Bitmap {
         texture: Texture::new(id, format!("bitmap {width}x{height}"), own),
         cache,
         size: (width, height),
         bytes,
         build_time: started.elapsed(),
-    })
+    };
+    Ok((bitmap, kept))
 }

@@ -3,6 +3,7 @@
 
 pub mod bitmap;
 pub mod globe;
+pub mod oiio;
 pub mod plot;
 
 use std::sync::Arc;
