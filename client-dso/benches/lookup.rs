@@ -148,6 +148,7 @@ fn l1_hits(c: &mut Criterion) {
     let across = [
         ("bilinear_across_tiles", Filter::Bilinear, 1.0),
         ("gaussian_across_tiles", Filter::Gaussian, 1.0),
+        ("bilinear_past_clamped_edge", Filter::Bilinear, 1.0),
     ];
     // The anisotropic grids again, turned 30° on the texture: the box then
     // crosses more rows than the quad is wide (its cost is per row).
@@ -158,9 +159,12 @@ fn l1_hits(c: &mut Criterion) {
     for (name, filter, stretch) in cases.into_iter().chain(across).chain(turned) {
         // Level 6, micropolygons 1.3 texels across (trilinear blends levels
         // 6 and 7) inside tile (3, 3) (aniso: stretched along u); or, as a
-        // fraction of a renderer's grids do, across the corner of four tiles.
+        // fraction of a renderer's grids do, across the corner of four tiles;
+        // or across the clamped top edge (v < 0 for half of it).
         let start = if name.ends_with("across_tiles") {
             (757.5, 757.25)
+        } else if name.ends_with("clamped_edge") {
+            (800.5, -10.25)
         } else {
             (800.5, 810.25)
         };

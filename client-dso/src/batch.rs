@@ -330,6 +330,7 @@ impl Lanes {
             texture.level0,
             layout.max_level(),
             settings.width,
+            footprint::center_bounds(layout.layout().wrap()),
             (&mut self.center, &mut self.lod, &mut self.common),
         );
     }

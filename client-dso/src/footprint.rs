@@ -2,6 +2,8 @@
 //! the pyramid level (the minor axis spans about one texel) → the number of
 //! probes along the major axis (capped anisotropy). Pure functions over numbers.
 
+use vtex_proto::tiling::WrapMode;
+
 /// Four `(u, v)` corners, in order around the quad (either winding).
 pub type Quad = [[f64; 2]; 4];
 
@@ -384,12 +386,16 @@ fn usable_width(width: f64) -> f64 {
 /// their centre and lod are left for [`center_and_lod`]. The same operations
 /// in the same order, so the same values; without a branch, so that the
 /// lookups of a block are computed side by side.
+///
+/// Each centre is moved into `bounds` (per axis, `[low, high]` in texture
+/// units; [`center_bounds`] gives them).
 #[inline(always)]
 pub(crate) fn centers_and_lods(
     quads: &[Quad],
     level0_texels: (f64, f64),
     max_level: u32,
     width: f64,
+    bounds: [[f64; 2]; 2],
     out: (&mut [[f64; 2]], &mut [f64], &mut [bool]),
 ) {
     let width = usable_width(width);
@@ -415,12 +421,26 @@ pub(crate) fn centers_and_lods(
         let mantissa = f64::from_bits((bits & ((1u64 << 52) - 1)) | (1023u64 << 52));
         let log2 = (exponent - 1023.0) + (mantissa - 1.0);
         *center = [
-            c[0].clamp(-CENTER_LIMIT, CENTER_LIMIT),
-            c[1].clamp(-CENTER_LIMIT, CENTER_LIMIT),
+            c[0].clamp(bounds[0][0], bounds[0][1]),
+            c[1].clamp(bounds[1][0], bounds[1][1]),
         ];
         *lod = (-log2).clamp(0.0, max_level);
         *is_common = common;
     }
+}
+
+/// Where [`centers_and_lods`] keeps the centres of point, bilinear and
+/// trilinear lookups: within [`CENTER_LIMIT`], and on a clamped axis within
+/// the texture. A tap past a clamped edge reads the edge texel, so a lookup
+/// centred past it reads the edge texel at every tap, as one centred on the
+/// edge does (its taps there are the edge texel and its copy in the tile's
+/// gutter): the same value, bit for bit, from texels in the edge tile, which
+/// a batch reads straight.
+pub(crate) fn center_bounds(wrap: [WrapMode; 2]) -> [[f64; 2]; 2] {
+    wrap.map(|w| match w {
+        WrapMode::Clamp => [0.0, 1.0],
+        WrapMode::Periodic | WrapMode::Black => [-CENTER_LIMIT, CENTER_LIMIT],
+    })
 }
 
 /// What [`footprint_for`] with `area` gives an anisotropic filter of one
