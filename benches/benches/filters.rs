@@ -5,7 +5,8 @@
 //! the same code). Errors are against `reference` on the vector texture.
 //!
 //! `cargo bench -p vtex-benches --bench filters` writes
-//! `docs/filter-study/{study.md, vector.svg, vector.png, bitmap.svg, bitmap.png}`,
+//! `docs/filter-study/{study.md, vector.svg, vector.png, bitmap.svg, bitmap.png}`
+//! (and `oiio.svg`, `oiio.png` where OpenImageIO ran),
 //! prints the table, and leaves each scene's pictures (128 × 128, one per
 //! filter and method) in `target/filter-study/`. `VTEX_STUDY_SCENES=country,earth`
 //! runs only the named scenes. Where OpenImageIO is installed
@@ -314,6 +315,8 @@ struct OiioRun {
     scene: &'static str,
     mode: oiio::Mode,
     ns: f64,
+    /// The same lookups in the shuffled batches.
+    shuffled_ns: f64,
     errors: Errors,
 }
 
@@ -431,14 +434,17 @@ fn main() {
             bitmaps.iter().find(|(f, ..)| *f == scene.file).unwrap();
         if let (Ok(oiio), Some(tx)) = (&oiio, tx) {
             for mode in oiio::Mode::ALL {
-                let timed = oiio
-                    .time(tx, mode, layout.wrap(), &batches)
-                    .unwrap_or_else(|e| panic!("OpenImageIO {}: {e}", mode.name()));
+                let time = |batches: &[Vec<Quad>]| {
+                    oiio.time(tx, mode, layout.wrap(), batches)
+                        .unwrap_or_else(|e| panic!("OpenImageIO {}: {e}", mode.name()))
+                };
+                let timed = time(&batches);
                 picture(&format!("oiio-{}", mode.name()), &timed.linear);
                 oiio_runs.push(OiioRun {
                     scene: scene.name,
                     mode,
                     ns: timed.ns,
+                    shuffled_ns: time(&mixed).ns,
                     errors: Errors::of(&timed.linear, &reference),
                 });
             }
@@ -489,6 +495,11 @@ fn main() {
         let svg = plot_of(&rows, vector);
         std::fs::write(out_dir.join(format!("{name}.svg")), &svg).unwrap();
         std::fs::write(out_dir.join(format!("{name}.png")), png_of(&svg)).unwrap();
+    }
+    if !oiio_runs.is_empty() {
+        let svg = oiio_plot(&oiio_runs);
+        std::fs::write(out_dir.join("oiio.svg"), &svg).unwrap();
+        std::fs::write(out_dir.join("oiio.png"), png_of(&svg)).unwrap();
     }
     eprintln!("wrote {}", out_dir.display());
 }
@@ -635,11 +646,16 @@ fn oiio_report(md: &mut String, rows: &[Row], runs: &[OiioRun]) {
     .unwrap();
     writeln!(
         md,
-        "| scene | vtex filter | vector ns | RMSE ×255 | bitmap ns | RMSE ×255 | OpenImageIO | \
-         its ns | RMSE ×255 | OIIO ÷ vector time | OIIO ÷ bitmap time |"
+        "| scene | vtex filter | vector ns | shuffled ns | RMSE ×255 | bitmap ns | RMSE ×255 | \
+         OpenImageIO | its ns | shuffled ns | RMSE ×255 | OIIO ÷ vector time | shuffled | \
+         OIIO ÷ bitmap time |"
     )
     .unwrap();
-    writeln!(md, "|---|---|---:|---:|---:|---:|---|---:|---:|---:|---:|").unwrap();
+    writeln!(
+        md,
+        "|---|---|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|"
+    )
+    .unwrap();
     let run =
         |scene: &str, mode: oiio::Mode| runs.iter().find(|r| r.scene == scene && r.mode == mode);
     for r in rows {
@@ -648,17 +664,21 @@ fn oiio_report(md: &mut String, rows: &[Row], runs: &[OiioRun]) {
         };
         writeln!(
             md,
-            "| {} | {} | {:.1} | {:.2} | {:.1} | {:.2} | {} | {:.1} | {:.2} | {:.1}× | {:.1}× |",
+            "| {} | {} | {:.1} | {:.1} | {:.2} | {:.1} | {:.2} | {} | {:.1} | {:.1} | {:.2} | \
+             {:.1}× | {:.1}× | {:.1}× |",
             r.scene,
             r.filter.name(),
             r.vector_ns,
+            r.vector_shuffled_ns,
             r.vector.rmse * 255.0,
             r.bitmap_ns,
             r.bitmap.rmse * 255.0,
             o.mode.name(),
             o.ns,
+            o.shuffled_ns,
             o.errors.rmse * 255.0,
             o.ns / r.vector_ns,
+            o.shuffled_ns / r.vector_shuffled_ns,
             o.ns / r.bitmap_ns
         )
         .unwrap();
@@ -670,29 +690,30 @@ fn oiio_report(md: &mut String, rows: &[Row], runs: &[OiioRun]) {
     .unwrap();
     writeln!(
         md,
-        "| vtex filter | vtex ns | OpenImageIO | its ns | OIIO ÷ vtex time |"
+        "| vtex filter | vtex ns | shuffled ns | OpenImageIO | its ns | shuffled ns | \
+         OIIO ÷ vtex time | shuffled |"
     )
     .unwrap();
-    writeln!(md, "|---|---:|---|---:|---:|").unwrap();
+    writeln!(md, "|---|---:|---:|---|---:|---:|---:|---:|").unwrap();
     for f in FILTERS {
-        let pairs: Vec<(f64, f64)> = rows
+        let pairs: Vec<(&Row, &OiioRun)> = rows
             .iter()
             .filter(|r| r.filter == f)
-            .filter_map(|r| run(r.scene, oiio_mode(f)).map(|o| (r.vector_ns, o.ns)))
+            .filter_map(|r| run(r.scene, oiio_mode(f)).map(|o| (r, o)))
             .collect();
         if pairs.is_empty() {
             continue;
         }
-        let (v, o) = (
-            geomean(pairs.iter().map(|p| p.0)),
-            geomean(pairs.iter().map(|p| p.1)),
-        );
+        let mean = |pick: fn(&(&Row, &OiioRun)) -> f64| geomean(pairs.iter().map(pick));
+        let (v, vs) = (mean(|p| p.0.vector_ns), mean(|p| p.0.vector_shuffled_ns));
+        let (o, os) = (mean(|p| p.1.ns), mean(|p| p.1.shuffled_ns));
         writeln!(
             md,
-            "| {} | {v:.1} | {} | {o:.1} | {:.1}× |",
+            "| {} | {v:.1} | {vs:.1} | {} | {o:.1} | {os:.1} | {:.1}× | {:.1}× |",
             f.name(),
             oiio_mode(f).name(),
-            o / v
+            o / v,
+            os / vs
         )
         .unwrap();
     }
@@ -729,6 +750,38 @@ fn geomean(values: impl Iterator<Item = f64>) -> f64 {
     (sum / n.max(1) as f64).exp()
 }
 
+/// OpenImageIO's runs: error against time, one series per mode.
+fn oiio_plot(runs: &[OiioRun]) -> String {
+    const COLOURS: [&str; 5] = ["#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e"];
+    let series: Vec<Series> = oiio::Mode::ALL
+        .iter()
+        .zip(COLOURS)
+        .map(|(&mode, colour)| Series {
+            name: mode.name().into(),
+            colour: colour.into(),
+            points: runs
+                .iter()
+                .filter(|r| r.mode == mode)
+                .map(|r| Point {
+                    x: r.ns,
+                    y: 255.0 * r.errors.rmse,
+                    label: r.scene.into(),
+                })
+                .collect(),
+        })
+        .collect();
+    let title = format!(
+        "OpenImageIO {} (bitmap's .tx): error against reference vs time",
+        Oiio::version()
+    );
+    plot::scatter_svg(
+        &title,
+        "ns per lookup (warm cache, one texture() call each)",
+        "RMSE (8-bit steps)",
+        &series,
+    )
+}
+
 fn plot_of(rows: &[Row], vector: bool) -> String {
     const COLOURS: [&str; 5] = ["#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e"];
     let series: Vec<Series> = FILTERS
@@ -751,7 +804,7 @@ fn plot_of(rows: &[Row], vector: bool) -> String {
     let title = if vector {
         "Vector texture: error against reference vs time"
     } else {
-        "Bitmap baseline (8192 × 4096, mip-mapped): error against the vector reference vs time"
+        "Bitmap baseline (8192 × 4096): error against reference vs time"
     };
     plot::scatter_svg(
         title,
