@@ -134,6 +134,16 @@ fn run_batch(
 fn l1_hits(c: &mut Criterion) {
     let layout = world_layout();
     let texture = Texture::new(1, "bench", layout);
+    // The same, black past its top and bottom edges (a decal's wrap).
+    let black = Layout::new(
+        4096.0,
+        2048.0,
+        256,
+        4,
+        22,
+        [WrapMode::Periodic, WrapMode::Black],
+    );
+    let black = Texture::new(2, "bench black", black.unwrap());
     let mut group = c.benchmark_group("l1_hit_batch_of_256");
     group.throughput(Throughput::Elements(256));
     let cases = [
@@ -149,6 +159,7 @@ fn l1_hits(c: &mut Criterion) {
         ("bilinear_across_tiles", Filter::Bilinear, 1.0),
         ("gaussian_across_tiles", Filter::Gaussian, 1.0),
         ("bilinear_past_clamped_edge", Filter::Bilinear, 1.0),
+        ("bilinear_past_black_edge", Filter::Bilinear, 1.0),
     ];
     // The anisotropic grids again, turned 30° on the texture: the box then
     // crosses more rows than the quad is wide (its cost is per row).
@@ -163,7 +174,7 @@ fn l1_hits(c: &mut Criterion) {
         // or across the clamped top edge (v < 0 for half of it).
         let start = if name.ends_with("across_tiles") {
             (757.5, 757.25)
-        } else if name.ends_with("clamped_edge") {
+        } else if name.ends_with("clamped_edge") || name.ends_with("black_edge") {
             (800.5, -10.25)
         } else {
             (800.5, 810.25)
@@ -172,11 +183,16 @@ fn l1_hits(c: &mut Criterion) {
         if name.ends_with("turned") {
             turn(&layout, 6, &mut quads, 30f64.to_radians());
         }
-        let cache = filled_cache(&texture, filter, &quads);
+        let texture = if name.ends_with("black_edge") {
+            &black
+        } else {
+            &texture
+        };
+        let cache = filled_cache(texture, filter, &quads);
         let mut out = vec![[0.0f32; 4]; quads.len()];
         let settings = Settings::new(filter);
         group.bench_function(name, |b| {
-            b.iter(|| run_batch(&texture, &settings, &quads, &mut out, &cache))
+            b.iter(|| run_batch(texture, &settings, &quads, &mut out, &cache))
         });
     }
     group.finish();

@@ -204,6 +204,14 @@ fn run_with(
                 break;
             }
         }
+        if isotropic
+            && lanes.common[index]
+            && hot::transparent(texture, lanes.center[index], lanes.lod[index])
+        {
+            out[index] = colour::finish([0.0; 4], settings.output);
+            index += 1;
+            continue;
+        }
         // An incoherent batch (a ray tracer's) rarely reads the tile the
         // last lookup read: the rest of it is resolved ahead.
         general += 1;

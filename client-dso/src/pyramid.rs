@@ -9,6 +9,8 @@ struct Level {
     size: LevelSize,
     tiles: (u64, u64),
     scale: [f64; 2],
+    /// See [`Pyramid::transparent_beyond`].
+    transparent_beyond: [[f64; 2]; 2],
 }
 
 #[derive(Clone, Debug)]
@@ -22,14 +24,26 @@ impl Pyramid {
         let levels = (0..=layout.max_level())
             .map(|level| {
                 let size = layout.level_size(level);
+                let scale = [size.width as f64, size.height as f64];
                 Level {
                     size,
                     tiles: layout.level_tiles(level),
-                    scale: [size.width as f64, size.height as f64],
+                    scale,
+                    transparent_beyond: transparent_beyond(layout.wrap(), scale),
                 }
             })
             .collect();
         Pyramid { layout, levels }
+    }
+
+    /// Per axis, `[low, high]` in texture units: a point, bilinear or
+    /// trilinear lookup that reads `level` (and the next, finer one) and is
+    /// centred below `low` or above `high` on either axis reads transparent
+    /// black at every tap (that axis is black, and its taps lie past the
+    /// edge), so its value is (0, 0, 0, 0) and no tile is read for it.
+    #[inline]
+    pub fn transparent_beyond(&self, level: u32) -> [[f64; 2]; 2] {
+        self.level(level).transparent_beyond
     }
 
     pub fn layout(&self) -> &Layout {
@@ -119,4 +133,15 @@ mod tests {
             );
         }
     }
+}
+
+/// [`Pyramid::transparent_beyond`] of a level `scale` texels across: past a
+/// black edge by one texel of the level, a point or bilinear tap of it or of
+/// the next level (twice as fine) lies past the edge, the nearest a whole
+/// texel or more out.
+fn transparent_beyond(wrap: [WrapMode; 2], scale: [f64; 2]) -> [[f64; 2]; 2] {
+    [0, 1].map(|axis| match wrap[axis] {
+        WrapMode::Black => [-1.0 / scale[axis], 1.0 + 1.0 / scale[axis]],
+        WrapMode::Clamp | WrapMode::Periodic => [f64::NEG_INFINITY, f64::INFINITY],
+    })
 }

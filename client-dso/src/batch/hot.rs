@@ -617,7 +617,10 @@ pub(super) fn one<const KIND: u8>(
 }
 
 /// A point, bilinear or trilinear lookup, given its lane of
-/// [`Lanes`] (centre, lod, and whether those hold).
+/// [`Lanes`] (centre, lod, and whether those hold); transparent black, with
+/// no tile read, past a black edge (see [`Pyramid::transparent_beyond`]).
+///
+/// [`Pyramid::transparent_beyond`]: crate::pyramid::Pyramid::transparent_beyond
 #[inline(always)]
 fn isotropic<const KIND: u8>(
     hot: &Held<'_>,
@@ -638,10 +641,25 @@ fn isotropic<const KIND: u8>(
     } else {
         return Step::NonFinite;
     };
+    if transparent(texture, center, lod) {
+        return Step::Value(finish([0.0; 4], settings.output));
+    }
     match lookup::<KIND>(hot, center, lod) {
         Some(value) => Step::Value(finish(value, settings.output)),
         None => Step::Elsewhere,
     }
+}
+
+/// Whether a point, bilinear or trilinear lookup of `center` and `lod`
+/// (finite, not negative) reads transparent black at every tap (see
+/// [`Pyramid::transparent_beyond`]).
+///
+/// [`Pyramid::transparent_beyond`]: crate::pyramid::Pyramid::transparent_beyond
+#[inline(always)]
+pub(super) fn transparent(texture: &Texture, center: [f64; 2], lod: f64) -> bool {
+    // The coarser level it reads.
+    let [[u0, u1], [v0, v1]] = texture.pyramid.transparent_beyond(lod as u32);
+    (center[0] < u0) | (center[0] > u1) | (center[1] < v0) | (center[1] > v1)
 }
 
 /// A gaussian lookup, given its ellipse when its footprint was common (see
@@ -953,6 +971,46 @@ mod tests {
             &jitter,
         );
         same_as_alone(layout, &Settings::new(Filter::Trilinear), &quads).unwrap();
+    }
+
+    /// Lookups past a black edge are transparent black and read no tile,
+    /// for each isotropic filter; across the edge, only the tiles inside are
+    /// fetched, and every value is the lookup's alone.
+    #[test]
+    fn past_a_black_edge_nothing_is_fetched() {
+        let layout = world([WrapMode::Periodic, WrapMode::Black]);
+        let texture = Texture::new(3, "t", layout);
+        let source = Synthetic::new(layout, hashed_texel);
+        for filter in [Filter::Point, Filter::Bilinear, Filter::Trilinear] {
+            let settings = Settings::new(filter);
+            let cache = TileCache::new(1 << 30);
+            let fetched = std::cell::RefCell::new(Vec::new());
+            let fetch = |keys: &[TileKey]| {
+                fetched.borrow_mut().extend_from_slice(keys);
+                Ok(tiles_of(&source, keys))
+            };
+            // Wholly above the top edge (v < 0), from one texel of level 6 out.
+            let above = grid([0.3, -0.01], 1e-4, 0.0, 1.0, 16, &[0.0]);
+            let mut out = vec![[f32::NAN; 4]; above.len()];
+            let outcome = batch::run(&texture, &settings, &above, &mut out, &cache, fetch).unwrap();
+            assert_eq!(
+                (outcome.fetched, fetched.borrow().len()),
+                (0, 0),
+                "{filter:?}"
+            );
+            assert!(out.iter().all(|v| *v == [0.0; 4]), "{filter:?}: {out:?}");
+            // Across it: half the grid inside.
+            let across = grid([0.3, -0.0008], 1e-4, 0.0, 1.0, 16, &[0.0]);
+            let mut out = vec![[f32::NAN; 4]; across.len()];
+            batch::run(&texture, &settings, &across, &mut out, &cache, fetch).unwrap();
+            let inside = fetched.borrow().iter().all(|k| k.y == 0);
+            assert!(
+                inside && !fetched.borrow().is_empty(),
+                "{filter:?}: {:?}",
+                fetched.borrow()
+            );
+            same_as_alone(layout, &settings, &across).unwrap();
+        }
     }
 
     proptest! {
