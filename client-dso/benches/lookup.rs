@@ -160,6 +160,7 @@ fn l1_hits(c: &mut Criterion) {
         ("gaussian_across_tiles", Filter::Gaussian, 1.0),
         ("bilinear_past_clamped_edge", Filter::Bilinear, 1.0),
         ("bilinear_past_black_edge", Filter::Bilinear, 1.0),
+        ("gaussian_past_black_edge", Filter::Gaussian, 1.0),
     ];
     // The anisotropic grids again, turned 30° on the texture: the box then
     // crosses more rows than the quad is wide (its cost is per row).

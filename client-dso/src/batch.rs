@@ -204,10 +204,16 @@ fn run_with(
                 break;
             }
         }
-        if isotropic
-            && lanes.common[index]
-            && hot::transparent(texture, lanes.center[index], lanes.lod[index])
-        {
+        let transparent = if isotropic {
+            lanes.common[index] && hot::transparent(texture, lanes.center[index], lanes.lod[index])
+        } else {
+            kind == Some(hot::GAUSSIAN)
+                && lanes
+                    .ellipses
+                    .get(index)
+                    .is_some_and(|e| hot::ellipse_transparent(texture, &e))
+        };
+        if transparent {
             out[index] = colour::finish([0.0; 4], settings.output);
             index += 1;
             continue;

@@ -12,7 +12,7 @@ use crate::colour::{self, DECODE, Output, decode};
 use crate::filter::round::{self, floor};
 use crate::filter::{self, Settings, bilinear, gaussian};
 use crate::footprint::{self, Quad};
-use vtex_proto::tiling::{Layout, TexelRect};
+use vtex_proto::tiling::{Layout, TexelRect, WrapMode};
 
 pub(super) const POINT: u8 = 0;
 pub(super) const BILINEAR: u8 = 1;
@@ -662,6 +662,23 @@ pub(super) fn transparent(texture: &Texture, center: [f64; 2], lod: f64) -> bool
     (center[0] < u0) | (center[0] > u1) | (center[1] < v0) | (center[1] > v1)
 }
 
+/// Whether every texel a gaussian lookup may read (those whose centres may
+/// lie inside its ellipse, and the one under its centre) lies past a black
+/// edge: then its value is (0, 0, 0, 0), with no tile read. (Asked where a
+/// lookup leaves the hot tiles: asked of every lookup, it cost the hot path
+/// 6% more instructions.)
+#[inline(always)]
+pub(super) fn ellipse_transparent(texture: &Texture, e: &gaussian::Ellipse) -> bool {
+    let (level, rect) = e.reads();
+    let size = texture.pyramid.level_size(level);
+    let [wrap_u, wrap_v] = texture.pyramid.layout().wrap();
+    let past = |black: bool, lo: i64, hi: i64, n: u64| {
+        black & ((hi <= 0) | (lo >= i64::try_from(n).unwrap_or(i64::MAX)))
+    };
+    past(wrap_u == WrapMode::Black, rect.x0, rect.x1, size.width)
+        | past(wrap_v == WrapMode::Black, rect.y0, rect.y1, size.height)
+}
+
 /// A gaussian lookup, given its ellipse when its footprint was common (see
 /// [`Lanes`]).
 #[inline(always)]
@@ -974,14 +991,19 @@ mod tests {
     }
 
     /// Lookups past a black edge are transparent black and read no tile,
-    /// for each isotropic filter; across the edge, only the tiles inside are
-    /// fetched, and every value is the lookup's alone.
+    /// for each filter the batch reads hot tiles for; across the edge, only
+    /// the tiles inside are fetched, and every value is the lookup's alone.
     #[test]
     fn past_a_black_edge_nothing_is_fetched() {
         let layout = world([WrapMode::Periodic, WrapMode::Black]);
         let texture = Texture::new(3, "t", layout);
         let source = Synthetic::new(layout, hashed_texel);
-        for filter in [Filter::Point, Filter::Bilinear, Filter::Trilinear] {
+        for filter in [
+            Filter::Point,
+            Filter::Bilinear,
+            Filter::Trilinear,
+            Filter::Gaussian,
+        ] {
             let settings = Settings::new(filter);
             let cache = TileCache::new(1 << 30);
             let fetched = std::cell::RefCell::new(Vec::new());
