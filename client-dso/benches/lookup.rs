@@ -159,6 +159,7 @@ fn l1_hits(c: &mut Criterion) {
         ("bilinear_across_tiles", Filter::Bilinear, 1.0),
         ("gaussian_across_tiles", Filter::Gaussian, 1.0),
         ("bilinear_past_clamped_edge", Filter::Bilinear, 1.0),
+        ("gaussian_past_clamped_edge", Filter::Gaussian, 1.0),
         ("bilinear_past_black_edge", Filter::Bilinear, 1.0),
         ("gaussian_past_black_edge", Filter::Gaussian, 1.0),
     ];

@@ -46,6 +46,49 @@ impl Pyramid {
         self.level(level).transparent_beyond
     }
 
+    /// The texels a read of `rect` (of `level`) takes, where on each axis it
+    /// lies inside the level or crosses a clamped or black edge: `rect` cut to
+    /// the level on those axes (beyond a clamped edge the edge texels, beyond
+    /// a black one none). A periodic axis is left as it is (its tiles hold
+    /// it shifted by whole periods). `None` when it reads no texel.
+    #[inline]
+    pub fn texels_read(&self, level: u32, rect: TexelRect) -> Option<TexelRect> {
+        let size = self.level_size(level);
+        let cut = |wrap: WrapMode, i0: i64, i1: i64, n: u64| {
+            let n = i64::try_from(n).unwrap_or(i64::MAX);
+            match wrap {
+                WrapMode::Periodic => Some((i0, i1)),
+                WrapMode::Clamp => {
+                    let i0 = i0.clamp(0, n - 1);
+                    Some((i0, i1.clamp(i0 + 1, n)))
+                }
+                WrapMode::Black => {
+                    let (i0, i1) = (i0.max(0), i1.min(n));
+                    (i0 < i1).then_some((i0, i1))
+                }
+            }
+        };
+        let [wrap_u, wrap_v] = self.wrap();
+        let (x0, x1) = cut(wrap_u, rect.x0, rect.x1, size.width)?;
+        let (y0, y1) = cut(wrap_v, rect.y0, rect.y1, size.height)?;
+        Some(TexelRect { x0, y0, x1, y1 })
+    }
+
+    /// The texel index `i` along `axis` of `level` reads, on a clamped or
+    /// black axis (`None`: transparent black), as [`WrapMode::texel`] gives
+    /// it; a periodic axis's is left as it is (see [`Pyramid::texels_read`]).
+    #[inline(always)]
+    pub fn edge_texel(&self, level: u32, axis: usize, i: i64) -> Option<i64> {
+        let size = self.level_size(level);
+        match self.layout.wrap()[axis & 1] {
+            WrapMode::Periodic => Some(i),
+            // A level has a texel or more, and fewer than 2^63.
+            wrap => wrap
+                .texel(i, [size.width, size.height][axis & 1])
+                .map(|t| t as i64),
+        }
+    }
+
     pub fn layout(&self) -> &Layout {
         &self.layout
     }
@@ -116,6 +159,17 @@ impl Pyramid {
     }
 }
 
+/// [`Pyramid::transparent_beyond`] of a level `scale` texels across: past a
+/// black edge by one texel of the level, a point or bilinear tap of it or of
+/// the next level (twice as fine) lies past the edge, the nearest a whole
+/// texel or more out.
+fn transparent_beyond(wrap: [WrapMode; 2], scale: [f64; 2]) -> [[f64; 2]; 2] {
+    [0, 1].map(|axis| match wrap[axis] {
+        WrapMode::Black => [-1.0 / scale[axis], 1.0 + 1.0 / scale[axis]],
+        WrapMode::Clamp | WrapMode::Periodic => [f64::NEG_INFINITY, f64::INFINITY],
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -133,15 +187,38 @@ mod tests {
             );
         }
     }
-}
 
-/// [`Pyramid::transparent_beyond`] of a level `scale` texels across: past a
-/// black edge by one texel of the level, a point or bilinear tap of it or of
-/// the next level (twice as fine) lies past the edge, the nearest a whole
-/// texel or more out.
-fn transparent_beyond(wrap: [WrapMode; 2], scale: [f64; 2]) -> [[f64; 2]; 2] {
-    [0, 1].map(|axis| match wrap[axis] {
-        WrapMode::Black => [-1.0 / scale[axis], 1.0 + 1.0 / scale[axis]],
-        WrapMode::Clamp | WrapMode::Periodic => [f64::NEG_INFINITY, f64::INFINITY],
-    })
+    #[test]
+    fn texels_read_past_an_edge() {
+        let rect = |x0, y0, x1, y1| TexelRect { x0, y0, x1, y1 };
+        let wraps = [WrapMode::Clamp, WrapMode::Black];
+        let p = Pyramid::new(Layout::new(64.0, 32.0, 16, 2, 3, wraps).unwrap());
+        let size = p.level_size(2);
+        let (w, h) = (size.width as i64, size.height as i64);
+        assert_eq!((w, h), (64, 32));
+        // Inside: itself.
+        assert_eq!(p.texels_read(2, rect(3, 4, 9, 8)), Some(rect(3, 4, 9, 8)));
+        // Past the clamped edge on u: its edge column; straddling, cut.
+        assert_eq!(p.texels_read(2, rect(-9, 4, -2, 8)), Some(rect(0, 4, 1, 8)));
+        assert_eq!(
+            p.texels_read(2, rect(w + 3, 4, w + 9, 8)),
+            Some(rect(w - 1, 4, w, 8))
+        );
+        assert_eq!(p.texels_read(2, rect(-3, 4, 5, 8)), Some(rect(0, 4, 5, 8)));
+        // Past the black edge on v: cut, or nothing read.
+        assert_eq!(p.texels_read(2, rect(3, -4, 9, 2)), Some(rect(3, 0, 9, 2)));
+        assert_eq!(p.texels_read(2, rect(3, h, 9, h + 5)), None);
+        assert_eq!(p.edge_texel(2, 0, -5), Some(0));
+        assert_eq!(p.edge_texel(2, 0, w + 5), Some(w - 1));
+        assert_eq!(p.edge_texel(2, 1, -1), None);
+        assert_eq!(p.edge_texel(2, 1, h - 1), Some(h - 1));
+        // A periodic axis is left alone.
+        let periodic =
+            Pyramid::new(Layout::new(64.0, 32.0, 16, 2, 3, [WrapMode::Periodic; 2]).unwrap());
+        assert_eq!(
+            periodic.texels_read(2, rect(-9, 40, -2, 45)),
+            Some(rect(-9, 40, -2, 45))
+        );
+        assert_eq!(periodic.edge_texel(2, 0, -9), Some(-9));
+    }
 }

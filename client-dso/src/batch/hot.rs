@@ -214,7 +214,10 @@ pub(super) fn reads<const KIND: u8>(
             Some(e) => e,
             None => ellipse(texture, settings, quad)?,
         };
-        return Some([Some(e.reads()), None]);
+        // The texels it reads (past a clamped or black edge, fewer).
+        let (level, rect) = e.reads();
+        let rect = layout.texels_read(level, rect).unwrap_or(rect);
+        return Some([Some((level, rect)), None]);
     }
     let (center, lod) = if lanes.common[index] {
         (lanes.center[index], lanes.lod[index])
@@ -698,7 +701,7 @@ fn gaussian(
     };
     let (level, rect) = e.reads();
     let Some(t) = (0..2).find_map(|k| held(hot, level, k).filter(|t| t.holds(rect))) else {
-        return Step::Elsewhere;
+        return gaussian_past_edge(hot, texture, settings, &e);
     };
     let row = |j: i64, i0: i64, i1: i64| {
         // Inside the tile: `holds` said so for the whole rectangle.
@@ -708,6 +711,43 @@ fn gaussian(
         pixels.as_chunks::<4>().0.iter()
     };
     Step::Value(finish(e.weigh(row, |i, j| t.texel(i, j)), settings.output))
+}
+
+/// A gaussian lookup whose texels cross a clamped or black edge of their
+/// level, beyond the tiles' gutters: it reads the edge texels past a clamped
+/// edge and transparent black past a black one, as a [`Window`] does, in
+/// the same order, from the hot tile holding the texels it reads. (Out of
+/// line: the loop reads texel by texel.)
+///
+/// [`Window`]: crate::source::Window
+#[cold]
+#[inline(never)]
+fn gaussian_past_edge(
+    hot: &Held<'_>,
+    texture: &Texture,
+    settings: &Settings,
+    e: &gaussian::Ellipse,
+) -> Step {
+    let (level, rect) = e.reads();
+    let pyramid = &texture.pyramid;
+    let Some(read) = pyramid
+        .texels_read(level, rect)
+        .filter(|&read| read != rect)
+    else {
+        return Step::Elsewhere;
+    };
+    let Some(t) = (0..2).find_map(|k| held(hot, level, k).filter(|t| t.holds(read))) else {
+        return Step::Elsewhere;
+    };
+    let texel = |i: i64, j: i64| match (
+        pyramid.edge_texel(level, 0, i),
+        pyramid.edge_texel(level, 1, j),
+    ) {
+        (Some(i), Some(j)) => t.texel(i, j),
+        _ => [0; 4],
+    };
+    let row = |j: i64, i0: i64, i1: i64| (i0..i1).map(move |i| texel(i, j));
+    Step::Value(finish(e.weigh(row, texel), settings.output))
 }
 
 /// The ellipse of a gaussian lookup whose footprint was not common (see

@@ -231,7 +231,9 @@ impl Prepared {
             Prepared::Point(t) | Prepared::Bilinear(t) => [Some(t.plan()), None],
             Prepared::Trilinear(coarse, fine, _) => [Some(coarse.plan()), Some(fine.plan())],
             Prepared::Gaussian(e) => {
+                // The texels it reads: past a clamped edge, the edge's.
                 let (level, rect) = e.reads();
+                let rect = layout.texels_read(level, rect).unwrap_or(rect);
                 [Some((level, source::plan(layout, level, rect))), None]
             }
             Prepared::Box(_) | Prepared::Reference(_) => [None, None],
