@@ -160,6 +160,8 @@ fn l1_hits(c: &mut Criterion) {
         ("gaussian_across_tiles", Filter::Gaussian, 1.0),
         ("bilinear_past_clamped_edge", Filter::Bilinear, 1.0),
         ("gaussian_past_clamped_edge", Filter::Gaussian, 1.0),
+        ("box_past_clamped_edge", Filter::Box, 1.0),
+        ("box_past_black_edge", Filter::Box, 1.0),
         ("bilinear_past_black_edge", Filter::Bilinear, 1.0),
         ("gaussian_past_black_edge", Filter::Gaussian, 1.0),
     ];

@@ -6,20 +6,23 @@
 //!
 //! Two ways give the same sum (up to rounding; the tests hold them to each
 //! other): from the tiles' row integrals (see [`super::integral`]), which
-//! costs per row the quad spans, where the source has them and the quad lies
-//! inside the level or inside one tile's pixels; otherwise by slices: the
+//! costs per row the quad spans, where the source has them (past a clamped
+//! edge the row walk repeats the edge texels, past a black one the quad is
+//! cut to the level, across a periodic seam it is summed in each period);
+//! otherwise (a quad too large) by slices: the
 //! parallelogram is cut into `probes` slices along the major axis, and each
 //! slice's exact coverage of the texel grid is computed and its texels
 //! summed with those weights, which costs per texel covered.
 
 use super::coverage::Grid;
+use super::integral::Extent;
 use super::round::{EXACT_BELOW, ceil};
 use super::{Scratch, texels};
 use crate::colour::decode;
 use crate::footprint::{Footprint, cross, length};
 use crate::pyramid::Pyramid;
 use crate::source::{self, Plan, TileSource, Window};
-use vtex_proto::tiling::{Layout, TexelRect};
+use vtex_proto::tiling::{Layout, TexelRect, WrapMode};
 
 /// Width below which a quad counts as degenerate (a segment or a point) and
 /// is given this width in texels, so that it still has an area to average.
@@ -236,9 +239,7 @@ struct Whole {
 const MAX_WHOLE_SPAN: i64 = 1024;
 
 impl Whole {
-    /// `None` when the row integrals are not used: the quad is too large, or
-    /// lies partly outside the level without fitting one tile's pixels (its
-    /// texels would be wrapped or clamped, which the tables do not know).
+    /// `None` when the row integrals are not used: the quad is too large.
     fn new(fp: &Footprint, layout: &Pyramid) -> Option<Whole> {
         let (c, a, b) = axes(fp, layout);
         let corners =
@@ -267,16 +268,6 @@ impl Whole {
         };
         let area = cross(a, b);
         let plan = source::plan(layout, fp.level, rect);
-        if plan == Plan::Scattered {
-            let size = layout.level_size(fp.level);
-            let inside = rect.x0 >= 0
-                && rect.y0 >= 0
-                && rect.x1 <= size.width as i64
-                && rect.y1 <= size.height as i64;
-            if !inside {
-                return None;
-            }
-        }
         Some(Whole {
             corners,
             area,
@@ -285,15 +276,35 @@ impl Whole {
         })
     }
 
-    /// Calls `f` with each tile the sum reads: one, or those whose interiors
-    /// the quad crosses.
+    /// Calls `f` with each tile the sum reads: one, or those of its
+    /// [`Whole::parts`].
     fn tiles(&self, layout: &Pyramid, level: u32, f: &mut impl FnMut(u32, u64, u64)) {
         match self.plan {
             Plan::One { x, y, .. } => f(level, x, y),
-            Plan::Scattered => {
-                for (x, y) in layout.tiles_covering(level, self.rect).iter() {
-                    f(level, x, y);
-                }
+            Plan::Scattered => self.parts(layout, level, |x, y, _, _| f(level, x, y)),
+        }
+    }
+
+    /// The parts of a quad that fits no one tile's pixels: per tile whose
+    /// interior (shifted by whole periods) it crosses, `f(x, y, shift,
+    /// rect)` with the rectangle (level texels, as the quad's) of its part
+    /// there: the tile's interior, cut to the level at a black edge (past it
+    /// the texels are transparent black, which add nothing), and reaching on
+    /// past a clamped edge (past it the edge texels repeat, as the row walk
+    /// reads them; see [`Extent`]).
+    fn parts(
+        &self,
+        layout: &Pyramid,
+        level: u32,
+        mut f: impl FnMut(u64, u64, (i64, i64), [f64; 4]),
+    ) {
+        let size = layout.level_size(level);
+        let t = u64::from(layout.tile_size());
+        let [wrap_u, wrap_v] = layout.wrap();
+        let r = self.rect;
+        for (y, shift_y, [y0, y1]) in axis_parts(r.y0, r.y1, size.height, t, wrap_v) {
+            for (x, shift_x, [x0, x1]) in axis_parts(r.x0, r.x1, size.width, t, wrap_u) {
+                f(x, y, (shift_x, shift_y), [x0, y0, x1, y1]);
             }
         }
     }
@@ -323,27 +334,24 @@ impl Whole {
         let mut sum = [0.0f64; 4];
         match self.plan {
             Plan::One { x, y, shift } => {
-                sum = part(layout, level, src, (x, y), shift, &self.corners)?
+                let whole = Extent::WHOLE;
+                sum = part(layout, level, src, (x, y), shift, whole, &self.corners)?
             }
             Plan::Scattered => {
-                let t = layout.tile_size() as i64;
-                let size = layout.level_size(level);
-                for (x, y) in layout.tiles_covering(level, self.rect).iter() {
-                    let (x0, y0) = (x as i64 * t, y as i64 * t);
-                    let interior = [
-                        x0 as f64,
-                        y0 as f64,
-                        (x0 + t).min(size.width as i64) as f64,
-                        (y0 + t).min(size.height as i64) as f64,
-                    ];
-                    let (poly, n) = clip(&self.corners, interior);
-                    if n < 3 {
-                        continue;
+                let mut missing = false;
+                self.parts(layout, level, |x, y, shift, rect| {
+                    let (poly, n) = clip(&self.corners, rect);
+                    if n < 3 || missing {
+                        return;
                     }
-                    let s = part(layout, level, src, (x, y), (0, 0), &poly[..n])?;
-                    for k in 0..4 {
-                        sum[k] += s[k];
+                    let extent = level_extent(layout, level, (x, y));
+                    match part(layout, level, src, (x, y), shift, extent, &poly[..n]) {
+                        Some(s) => (0..4).for_each(|k| sum[k] += s[k]),
+                        None => missing = true,
                     }
+                });
+                if missing {
+                    return None;
                 }
             }
         }
@@ -352,8 +360,9 @@ impl Whole {
     }
 }
 
-/// The sum over a polygon (level texels) inside tile `(x, y)`, from its
-/// row integrals (`shift`: as in [`Plan::One`]).
+/// The sum over a polygon (level texels) inside tile `(x, y)`, or past it
+/// where `extent` lets it, from its row integrals (`shift`: as in
+/// [`Plan::One`]).
 #[inline(always)]
 fn part<S: TileSource + ?Sized>(
     layout: &Pyramid,
@@ -361,6 +370,7 @@ fn part<S: TileSource + ?Sized>(
     src: &S,
     (x, y): (u64, u64),
     shift: (i64, i64),
+    extent: Extent,
     poly: &[[f64; 2]],
 ) -> Option<[f64; 4]> {
     let texels = src.tile(level, x, y)?;
@@ -371,7 +381,68 @@ fn part<S: TileSource + ?Sized>(
     for (l, p) in local.iter_mut().zip(poly) {
         *l = [p[0] - origin[0], p[1] - origin[1]];
     }
-    Some(table.boundary(texels, &local[..poly.len().min(CLIPPED)]))
+    Some(table.boundary(texels, extent, &local[..poly.len().min(CLIPPED)]))
+}
+
+/// The pixels of tile `(x, y)` that hold texels of the level, on a clamped
+/// axis (past them the edge texels repeat); every pixel on the others.
+fn level_extent(layout: &Pyramid, level: u32, (x, y): (u64, u64)) -> Extent {
+    let size = layout.level_size(level);
+    let (ox, oy) = layout.tile_origin(x, y);
+    let [wrap_u, wrap_v] = layout.wrap();
+    let reach = |wrap: WrapMode, origin: i64, n: u64| match wrap {
+        WrapMode::Clamp => {
+            let n = i64::try_from(n).unwrap_or(i64::MAX);
+            let first = usize::try_from(-origin).unwrap_or(0);
+            [first, usize::try_from(n - 1 - origin).unwrap_or(0)]
+        }
+        WrapMode::Periodic | WrapMode::Black => Extent::WHOLE.cols,
+    };
+    Extent {
+        cols: reach(wrap_u, ox, size.width),
+        rows: reach(wrap_v, oy, size.height),
+    }
+}
+
+/// [`Whole::parts`] along one axis of `n` texels in tiles of `t`, for the
+/// quad's texels `[i0, i1)`: each tile, the shift of its pixels, and the
+/// stretch of the axis (level texels, shifted) its part takes.
+fn axis_parts(
+    i0: i64,
+    i1: i64,
+    n: u64,
+    t: u64,
+    wrap: WrapMode,
+) -> impl Iterator<Item = (u64, i64, [f64; 2])> {
+    let (n, t) = (
+        i64::try_from(n).unwrap_or(i64::MAX),
+        i64::try_from(t).unwrap_or(i64::MAX),
+    );
+    // A periodic axis: each period the texels cross, shifted onto the level.
+    let periods = match wrap {
+        WrapMode::Periodic => i0.div_euclid(n)..=(i1 - 1).div_euclid(n),
+        WrapMode::Clamp | WrapMode::Black => 0..=0,
+    };
+    periods.flat_map(move |period| {
+        // Where the period starts, in the quad's texels.
+        let start = period * n;
+        let (a, b) = match wrap {
+            WrapMode::Clamp => (i0.clamp(0, n - 1), (i1 - 1).clamp(0, n - 1) + 1),
+            WrapMode::Periodic | WrapMode::Black => ((i0 - start).max(0), (i1 - start).min(n)),
+        };
+        let tiles = if a < b { a / t..=(b - 1) / t } else { 1..=0 };
+        tiles.map(move |tile| {
+            let (lo, hi) = (tile * t, ((tile + 1) * t).min(n));
+            let reach = |edge: bool, at: i64, past: f64| if edge { past } else { at as f64 };
+            let clamp = wrap == WrapMode::Clamp;
+            let stretch = [
+                reach(clamp && lo == 0, lo + start, f64::NEG_INFINITY),
+                reach(clamp && hi == n, hi + start, f64::INFINITY),
+            ];
+            // As `Plan::One` shifts: what moves the quad's texels onto the level.
+            (tile as u64, -start, stretch)
+        })
+    })
 }
 
 /// Vertices a quad clipped to a rectangle may have.
@@ -540,7 +611,7 @@ fn mean(sum: [f64; 4], total: f64) -> [f32; 4] {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::filter::tests::{WRAPS, level0, quads_within, world};
+    use crate::filter::tests::{WRAPS, level0, parallelogram, quads_within, world};
     use crate::footprint;
     use crate::source::tests::{Synthetic, hashed_texel};
     use proptest::prelude::*;
@@ -564,6 +635,32 @@ mod tests {
             let fp = own_level(&fp, &pyramid);
             let whole = Whole::new(&fp, &pyramid);
             prop_assume!(whole.is_some());
+            let got = whole.unwrap().mean(&pyramid, fp.level, &source).unwrap();
+            let want = by_slices(&fp, &pyramid, &source, &mut Scratch::default());
+            for k in 0..4 {
+                prop_assert!((got[k] - want[k]).abs() < 2e-5, "{got:?} vs {want:?} ({fp:?})");
+            }
+        }
+
+        /// The same past the level's edges and corners, near and far (past a
+        /// clamped edge the edge texels repeat, past a black one none), and
+        /// across a periodic seam.
+        #[test]
+        fn row_integrals_give_the_slices_mean_past_the_edges(
+            u in -2.0f64..3.0, v in -2.0f64..3.0, log_size in -4.0f64..-1.5,
+            angle in 0.0f64..std::f64::consts::TAU, stretch in 1.0f64..8.0,
+            wu in 0usize..3, wv in 0usize..3,
+        ) {
+            let layout = world([WRAPS[wu], WRAPS[wv]]);
+            let source = Synthetic::integrated(layout, hashed_texel);
+            let pyramid = Pyramid::new(layout);
+            let size = 10f64.powf(log_size);
+            let (c, s) = (angle.cos() * size, angle.sin() * size);
+            let quad = parallelogram([u, v], [stretch * c, stretch * s], [-s, c]);
+            let fp = footprint::footprint(&quad, level0(&layout), layout.max_level(), 32.0).unwrap();
+            let fp = own_level(&fp, &pyramid);
+            let whole = Whole::new(&fp, &pyramid);
+            prop_assert!(whole.is_some(), "{fp:?}");
             let got = whole.unwrap().mean(&pyramid, fp.level, &source).unwrap();
             let want = by_slices(&fp, &pyramid, &source, &mut Scratch::default());
             for k in 0..4 {

@@ -18,6 +18,35 @@
 use super::round::floor;
 use crate::colour::decode;
 
+/// The pixels of a tile a row walk reads, per axis the first and the last
+/// (inclusive): past them the picture repeats them, as past a clamped edge
+/// of a level.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Extent {
+    pub cols: [usize; 2],
+    pub rows: [usize; 2],
+}
+
+impl Extent {
+    /// Every pixel of the tile.
+    pub const WHOLE: Extent = Extent {
+        cols: [0, usize::MAX],
+        rows: [0, usize::MAX],
+    };
+
+    /// Cut to a tile `side` pixels across (`side` > 0), and never empty.
+    fn within(self, side: usize) -> Extent {
+        let cut = |[a, b]: [usize; 2]| {
+            let b = b.min(side - 1);
+            [a.min(b), b]
+        };
+        Extent {
+            cols: cut(self.cols),
+            rows: cut(self.rows),
+        }
+    }
+}
+
 /// `G` of every pixel row of one tile, at the `side + 1` texel corners of
 /// the row, per channel (premultiplied linear RGBA).
 #[derive(Debug)]
@@ -63,22 +92,47 @@ impl RowIntegrals {
     /// The sum over a closed polygon (either winding; the sign follows it)
     /// of the texels under it, each weighted by the area of it covered:
     /// `∮ F dy`, per channel. Vertices are in pixel coordinates of the tile
-    /// (pixel `(i, j)` covers `[i, i + 1) × [j, j + 1)`) and must lie in
-    /// `[0, side]²`; `texels` are the tile's, as given to [`RowIntegrals::new`].
+    /// (pixel `(i, j)` covers `[i, i + 1) × [j, j + 1)`) and lie in
+    /// `[0, side]²`, or past it where `extent` says the texels repeat;
+    /// `texels` are the tile's, as given to [`RowIntegrals::new`].
     #[inline(always)]
-    pub fn boundary(&self, texels: &[u8], verts: &[[f64; 2]]) -> [f64; 4] {
+    pub fn boundary(&self, texels: &[u8], extent: Extent, verts: &[[f64; 2]]) -> [f64; 4] {
         let mut sum = [0.0f64; 4];
-        for k in 0..verts.len() {
-            self.edge(texels, verts[k], verts[(k + 1) % verts.len()], &mut sum);
+        if self.side == 0 {
+            return sum;
+        }
+        let extent = extent.within(self.side);
+        // The walk past the pixels only where it is asked for: its tests cost
+        // the walk inside a tenth more instructions.
+        let n = verts.len();
+        if extent == Extent::WHOLE.within(self.side) {
+            for k in 0..n {
+                self.edge::<false>(texels, extent, verts[k], verts[(k + 1) % n], &mut sum);
+            }
+        } else {
+            for k in 0..n {
+                self.edge::<true>(texels, extent, verts[k], verts[(k + 1) % n], &mut sum);
+            }
         }
         sum
     }
 
     /// One edge's part of [`RowIntegrals::boundary`]: row by row, the rise
     /// within the row times the mean of `F` over the stretch it crosses.
+    /// With `REPEATS`, rows past the extent's are its edge row again, as are
+    /// columns: there `F` goes on linearly, and the rows' parts merge into
+    /// one. Without, the extent is the tile's, and vertices outside it are a
+    /// caller's error (clamped rather than read out of bounds).
     #[inline(always)]
-    fn edge(&self, texels: &[u8], p: [f64; 2], q: [f64; 2], sum: &mut [f64; 4]) {
-        if p[1] == q[1] || self.side == 0 {
+    fn edge<const REPEATS: bool>(
+        &self,
+        texels: &[u8],
+        extent: Extent,
+        p: [f64; 2],
+        q: [f64; 2],
+        sum: &mut [f64; 4],
+    ) {
+        if p[1] == q[1] {
             return;
         }
         let (lo, hi, sign) = if p[1] < q[1] {
@@ -87,15 +141,34 @@ impl RowIntegrals {
             (q, p, -1.0)
         };
         let dxdy = (hi[0] - lo[0]) / (hi[1] - lo[1]);
-        let side = self.side as f64;
-        // Rows the edge crosses, within the tile (vertices outside it are a
-        // caller's error; they are clamped rather than read out of bounds).
-        let first = floor(lo[1].clamp(0.0, side)) as usize;
-        let end = (floor(hi[1].clamp(0.0, side)) as usize + 1).min(self.side);
+        let [first_row, last_row] = extent.rows;
+        // The rows it crosses.
+        let (first, end) = if REPEATS {
+            // Comparisons rather than `clamp`, so that NaN takes the first row.
+            let first = floor(lo[1]);
+            let first = if first > first_row as f64 {
+                first
+            } else {
+                first_row as f64
+            };
+            let first = if first < last_row as f64 {
+                first
+            } else {
+                last_row as f64
+            };
+            (first as usize, last_row + 1)
+        } else {
+            let side = self.side as f64;
+            let first = floor(lo[1].clamp(0.0, side)) as usize;
+            (
+                first,
+                (floor(hi[1].clamp(0.0, side)) as usize + 1).min(self.side),
+            )
+        };
         let (mut y0, mut x0) = (lo[1], lo[0]);
         let mut acc = [0.0f64; 4];
         let stride = self.side + 1;
-        let last_texel = (self.side - 1) as f64;
+        let columns = extent.cols.map(|c| c as f64);
         // The row's top, counted along (no conversion per row).
         let mut top = first as f64;
         for row in first..end {
@@ -104,13 +177,13 @@ impl RowIntegrals {
             let pixels = texels
                 .get(row * self.side * 4..(row + 1) * self.side * 4)
                 .unwrap_or_default();
-            let last = hi[1] <= top;
+            let last = hi[1] <= top || (REPEATS && row == last_row);
             let (y1, x1) = if last {
                 (hi[1], hi[0])
             } else {
                 (top, lo[0] + (top - lo[1]) * dxdy)
             };
-            let mean = mean_along(corners, pixels, last_texel, x0, x1);
+            let mean = mean_along::<REPEATS>(corners, pixels, columns, x0, x1);
             let rise = y1 - y0;
             for k in 0..4 {
                 acc[k] += rise * mean[k];
@@ -127,20 +200,28 @@ impl RowIntegrals {
 }
 
 /// The mean of `F` over `[a, b]` (either order) along a row: `corners` are
-/// the row's `G` at its texel corners, `pixels` its texels, `last` the
-/// index of its last texel.
+/// the row's `G` at its texel corners, `pixels` its texels, `[first, last]`
+/// the indices of the texels it reads (before them, and with `REPEATS`
+/// after them, F goes on linearly, as if they repeated).
 #[inline(always)]
-fn mean_along(corners: &[[f64; 4]], pixels: &[u8], last: f64, a: f64, b: f64) -> [f64; 4] {
+fn mean_along<const REPEATS: bool>(
+    corners: &[[f64; 4]],
+    pixels: &[u8],
+    [first, last]: [f64; 2],
+    a: f64,
+    b: f64,
+) -> [f64; 4] {
     let (a, b) = if a <= b { (a, b) } else { (b, a) };
-    let (i, left) = cell(a, last);
+    let (i, left) = cell(a, first, last);
     let (g0, g1, t) = at(corners, pixels, i);
-    if b <= left + 1.0 {
-        // Within one texel F is linear: its mean is its value midway.
+    if b <= left + 1.0 || (REPEATS && left >= last) {
+        // Within one texel (or past the last) F is linear: its mean is its
+        // value midway.
         let f = 0.5 * (a + b) - left;
         return std::array::from_fn(|k| g1[k] - g0[k] + (f - 0.5) * t[k]);
     }
     let ga = integral(g0, g1, t, a - left);
-    let (j, right) = cell(b, last);
+    let (j, right) = cell(b, first, last);
     let (h0, h1, u) = at(corners, pixels, j);
     let gb = integral(h0, h1, u, b - right);
     let scale = 1.0 / (b - a);
@@ -155,15 +236,15 @@ fn integral(g0: [f64; 4], g1: [f64; 4], t: [f64; 4], f: f64) -> [f64; 4] {
     std::array::from_fn(|k| g0[k] + f * (g1[k] - g0[k]) - bend * t[k])
 }
 
-/// The texel holding `x` along a row whose last texel is `last` (that one
-/// for `x` at the row's end, the first for `x` before its start), as an
-/// index and as the number.
+/// The texel holding `x` along a row whose texels read are `first` to
+/// `last` (those for `x` before and after them), as an index and as the
+/// number.
 #[inline(always)]
-fn cell(x: f64, last: f64) -> (usize, f64) {
+fn cell(x: f64, first: f64, last: f64) -> (usize, f64) {
     const TWO_52: f64 = (1u64 << 52) as f64;
-    // Comparisons rather than `clamp`, written so that NaN takes 0 or
+    // Comparisons rather than `clamp`, written so that NaN takes `first` or
     // `last`: an index out of the row is never made.
-    let x = if x > 0.0 { x } else { 0.0 };
+    let x = if x > first { x } else { first };
     let whole = floor(x);
     let whole = if whole <= last { whole } else { last };
     // A whole number below 2^52 is the low bits of itself plus 2^52 (less
@@ -247,7 +328,7 @@ mod tests {
                 let (a, b) = (poly[k], poly[(k + 1) % 4]);
                 a[0] * b[1] - b[0] * a[1]
             }).sum::<f64>();
-            let got = table.boundary(&tex, &poly);
+            let got = table.boundary(&tex, Extent::WHOLE, &poly);
             let want = naive(&tex, &poly);
             for k in 0..4 {
                 // ∮ F dy has the polygon's orientation; the covered areas have none.
@@ -261,7 +342,7 @@ mod tests {
             let table = RowIntegrals::new(&tex, SIDE);
             let (x1, y1) = ((x0 + w).min(SIDE), (y0 + h).min(SIDE));
             let (fx0, fy0, fx1, fy1) = (x0 as f64, y0 as f64, x1 as f64, y1 as f64);
-            let got = table.boundary(&tex, &[[fx0, fy0], [fx1, fy0], [fx1, fy1], [fx0, fy1]]);
+            let got = table.boundary(&tex, Extent::WHOLE, &[[fx0, fy0], [fx1, fy0], [fx1, fy1], [fx0, fy1]]);
             let mut want = [0.0f64; 4];
             for j in y0..y1 {
                 for i in x0..x1 {
@@ -282,7 +363,7 @@ mod tests {
     fn a_tile_of_no_side_sums_nothing() {
         let table = RowIntegrals::new(&[], 0);
         assert_eq!(
-            table.boundary(&[], &[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]),
+            table.boundary(&[], Extent::WHOLE, &[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]),
             [0.0; 4]
         );
     }
