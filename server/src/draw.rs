@@ -38,7 +38,7 @@ impl LevelScale {
         (self.sx * self.sy).sqrt()
     }
     /// A rectangle of level texels in canvas units.
-    fn to_canvas(&self, r: Rect) -> Rect {
+    fn to_canvas(self, r: Rect) -> Rect {
         Rect {
             x0: r.x0 / self.sx,
             y0: r.y0 / self.sy,

@@ -10,7 +10,7 @@
 //! - [`raster`]: one tile of one level → premultiplied RGBA8, with wrapped gutters.
 //! - [`cache`]: the shared tile cache (budget, CLOCK eviction, single-flight).
 //! - [`service`]: the gRPC `TextureService`; errors become `Status` there.
-//! - [`stats`]: counters.
+//! - counters: [`stats`].
 //!
 //! `main` parses options and calls [`run`], which tests call too.
 #![forbid(unsafe_code)]

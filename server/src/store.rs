@@ -107,9 +107,12 @@ pub struct TextureStore {
     max_file_bytes: u64,
     /// Per canonical path, the latest parsed version; the async mutex makes
     /// concurrent opens of one changed file parse it once.
-    files: Mutex<HashMap<PathBuf, Arc<tokio::sync::Mutex<Option<Arc<ParsedFile>>>>>>,
+    files: Mutex<HashMap<PathBuf, FileSlot>>,
     by_id: dashmap::DashMap<u64, Arc<Texture>>,
 }
+
+/// A file's latest parse, behind the lock its opens take.
+type FileSlot = Arc<tokio::sync::Mutex<Option<Arc<ParsedFile>>>>;
 
 impl TextureStore {
     /// A store over `config.texture_root`, which must exist.

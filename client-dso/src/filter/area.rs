@@ -430,7 +430,7 @@ fn axis_parts(
             WrapMode::Clamp => (i0.clamp(0, n - 1), (i1 - 1).clamp(0, n - 1) + 1),
             WrapMode::Periodic | WrapMode::Black => ((i0 - start).max(0), (i1 - start).min(n)),
         };
-        let tiles = if a < b { a / t..=(b - 1) / t } else { 1..=0 };
+        let tiles = if a < b { a / t..(b - 1) / t + 1 } else { 0..0 };
         tiles.map(move |tile| {
             let (lo, hi) = (tile * t, ((tile + 1) * t).min(n));
             let reach = |edge: bool, at: i64, past: f64| if edge { past } else { at as f64 };

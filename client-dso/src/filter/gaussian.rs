@@ -81,6 +81,8 @@ fn conic(a: [f64; 2], b: [f64; 2], floor_ratio: f64) -> ([f64; 3], [f64; 2]) {
     let floor = big * floor_ratio;
     let target = floor.max(RECONSTRUCTION);
     let raised = raise(sigma, (big, small), target);
+    // Negated so that NaN takes the first branch.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     let (p, q, r) = if !(big >= RECONSTRUCTION) {
         (RECONSTRUCTION, 0.0, RECONSTRUCTION)
     } else if small < target && big > small {
