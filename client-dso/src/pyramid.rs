@@ -54,23 +54,9 @@ impl Pyramid {
     #[inline]
     pub fn texels_read(&self, level: u32, rect: TexelRect) -> Option<TexelRect> {
         let size = self.level_size(level);
-        let cut = |wrap: WrapMode, i0: i64, i1: i64, n: u64| {
-            let n = i64::try_from(n).unwrap_or(i64::MAX);
-            match wrap {
-                WrapMode::Periodic => Some((i0, i1)),
-                WrapMode::Clamp => {
-                    let i0 = i0.clamp(0, n - 1);
-                    Some((i0, i1.clamp(i0 + 1, n)))
-                }
-                WrapMode::Black => {
-                    let (i0, i1) = (i0.max(0), i1.min(n));
-                    (i0 < i1).then_some((i0, i1))
-                }
-            }
-        };
         let [wrap_u, wrap_v] = self.wrap();
-        let (x0, x1) = cut(wrap_u, rect.x0, rect.x1, size.width)?;
-        let (y0, y1) = cut(wrap_v, rect.y0, rect.y1, size.height)?;
+        let (x0, x1) = wrap_u.texels_read(rect.x0, rect.x1, size.width)?;
+        let (y0, y1) = wrap_v.texels_read(rect.y0, rect.y1, size.height)?;
         Some(TexelRect { x0, y0, x1, y1 })
     }
 

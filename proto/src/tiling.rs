@@ -53,6 +53,27 @@ impl WrapMode {
         }
     }
 
+    /// The texels `[a, b)` of an axis `n` texels long that indices
+    /// `[i0, i1)` read, cut to the axis on a clamped or black one: past a
+    /// clamped edge the edge texel, past a black one none. A periodic axis is
+    /// not cut (its indices read texels shifted by whole periods). `None` when
+    /// no texel is read: an empty range, or one wholly past a black edge.
+    #[inline]
+    pub fn texels_read(self, i0: i64, i1: i64, n: u64) -> Option<(i64, i64)> {
+        let n = i64::try_from(n).unwrap_or(i64::MAX);
+        if i1 <= i0 {
+            return None;
+        }
+        match self {
+            WrapMode::Periodic => Some((i0, i1)),
+            WrapMode::Clamp => Some((i0.clamp(0, n - 1), i1.clamp(1, n))),
+            WrapMode::Black => {
+                let (a, b) = (i0.max(0), i1.min(n));
+                (a < b).then_some((a, b))
+            }
+        }
+    }
+
     /// Name as used in option strings and SVG attributes.
     pub fn name(self) -> &'static str {
         match self {
@@ -461,20 +482,10 @@ fn axis_tiles(i0: i64, i1: i64, n: u64, t: u64, wrap: WrapMode) -> AxisTiles {
                 _ => AxisTiles::one(0..tiles),
             }
         }
-        WrapMode::Clamp => {
-            let a = i0.clamp(0, n_signed - 1) as u64;
-            let b = (i1 - 1).clamp(0, n_signed - 1) as u64 + 1;
-            AxisTiles::one(tiles_of(a, b))
-        }
-        WrapMode::Black => {
-            let a = i0.max(0);
-            let b = i1.min(n_signed);
-            if b <= a {
-                AxisTiles::default()
-            } else {
-                AxisTiles::one(tiles_of(a as u64, b as u64))
-            }
-        }
+        WrapMode::Clamp | WrapMode::Black => match wrap.texels_read(i0, i1, n) {
+            Some((a, b)) => AxisTiles::one(tiles_of(a as u64, b as u64)),
+            None => AxisTiles::default(),
+        },
     }
 }
 
@@ -700,6 +711,20 @@ mod tests {
     }
 
     proptest! {
+        #[test]
+        fn texels_read_are_the_texels_the_indices_wrap_to(
+            wrap in 1usize..3, n in 1u64..40, i0 in -100i64..100, len in 0i64..100,
+        ) {
+            let wrap = WRAPS[wrap];
+            let i1 = i0 + len;
+            let naive: BTreeSet<u64> = (i0..i1).filter_map(|i| wrap.texel(i, n)).collect();
+            let fast: BTreeSet<u64> = wrap
+                .texels_read(i0, i1, n)
+                .map_or(0..0, |(a, b)| a as u64..b as u64)
+                .collect();
+            prop_assert_eq!(fast, naive);
+        }
+
         #[test]
         fn covering_matches_naive(
             layout in layouts(),

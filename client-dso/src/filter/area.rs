@@ -414,6 +414,7 @@ fn axis_parts(
     t: u64,
     wrap: WrapMode,
 ) -> impl Iterator<Item = (u64, i64, [f64; 2])> {
+    let level_n = n;
     let (n, t) = (
         i64::try_from(n).unwrap_or(i64::MAX),
         i64::try_from(t).unwrap_or(i64::MAX),
@@ -427,8 +428,10 @@ fn axis_parts(
         // Where the period starts, in the quad's texels.
         let start = period * n;
         let (a, b) = match wrap {
-            WrapMode::Clamp => (i0.clamp(0, n - 1), (i1 - 1).clamp(0, n - 1) + 1),
-            WrapMode::Periodic | WrapMode::Black => ((i0 - start).max(0), (i1 - start).min(n)),
+            WrapMode::Periodic => ((i0 - start).max(0), (i1 - start).min(n)),
+            WrapMode::Clamp | WrapMode::Black => {
+                wrap.texels_read(i0, i1, level_n).unwrap_or((0, 0))
+            }
         };
         let tiles = if a < b { a / t..(b - 1) / t + 1 } else { 0..0 };
         tiles.map(move |tile| {
