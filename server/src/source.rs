@@ -258,14 +258,14 @@ mod tests {
         let tree = usvg::Tree::from_xmltree(&doc, &usvg::Options::default()).unwrap();
         let mut found = 0;
         for node in tree.root().children() {
-            if let usvg::Node::Path(p) = node {
-                if let Some(source) = sources.find(p.data()) {
-                    found += 1;
-                    assert!(source.non_scaling_stroke);
-                    assert_eq!(source.points[1], [1000000.013, 5.0]);
-                    // f32 could not tell these apart.
-                    assert_eq!(source.points[0][0] as f32, source.points[1][0] as f32);
-                }
+            if let usvg::Node::Path(p) = node
+                && let Some(source) = sources.find(p.data())
+            {
+                found += 1;
+                assert!(source.non_scaling_stroke);
+                assert_eq!(source.points[1], [1000000.013, 5.0]);
+                // f32 could not tell these apart.
+                assert_eq!(source.points[0][0] as f32, source.points[1][0] as f32);
             }
         }
         assert_eq!(found, 1, "the path matched, the rect did not");

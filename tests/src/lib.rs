@@ -172,7 +172,8 @@ pub fn golden(
     assert_eq!(got.len(), want.len(), "{name}: images differ in size");
     let (w, h) = (width as usize, height as usize);
     let px = |img: &[u8], x: usize, y: usize| -> [u8; 4] {
-        img[(y * w + x) * 4..][..4].try_into().unwrap()
+        let p = &img[(y * w + x) * 4..];
+        [p[0], p[1], p[2], p[3]]
     };
     let mut report = Golden {
         pixels: w * h,
@@ -182,7 +183,11 @@ pub fn golden(
     for y in 0..h {
         for x in 0..w {
             let (g, r) = (px(got, x, y), px(want, x, y));
-            let d = g.iter().zip(&r).map(|(a, b)| a.abs_diff(*b)).max().unwrap();
+            let d = g
+                .iter()
+                .zip(&r)
+                .map(|(a, b)| a.abs_diff(*b))
+                .fold(0, u8::max);
             report.max_any = report.max_any.max(d);
             let flat = smooth(want, w, h, x, y) && smooth(got, w, h, x, y);
             if flat {

@@ -15,15 +15,15 @@ async fn open(root: &Path, name: &str, max_level: u32) -> Arc<Texture> {
     let mut config = vtexd::Config::new(root);
     config.max_level = max_level;
     TextureStore::new(&config)
-        .unwrap()
+        .expect("store over the test's root")
         .open(name, [None, None])
         .await
-        .unwrap()
+        .expect("the test's texture opens")
 }
 
 fn scratch(name: &str, svg: &str) -> tempfile::TempDir {
-    let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join(name), svg).unwrap();
+    let dir = tempfile::tempdir().expect("temporary folder");
+    std::fs::write(dir.path().join(name), svg).expect("write the test's SVG");
     dir
 }
 
@@ -40,7 +40,7 @@ fn measure(
     let layout = &texture.layout;
     let t = layout.tile_size() as f64;
     let (tx, ty) = ((x / t).floor() as u64, (y / t).floor() as u64);
-    let tile = rasterise_tile(texture, level, tx, ty).unwrap();
+    let tile = rasterise_tile(texture, level, tx, ty).expect("tile rasterises");
     let side = layout.tile_side() as usize;
     let (ox, oy) = layout.tile_origin(tx, ty);
     let (line, origin) = if horizontal {
@@ -159,7 +159,7 @@ fn block(texture: &Texture, level: u32, (lon, lat): (f64, f64)) -> [(u64, u64, V
         (
             tx + i,
             ty + j,
-            rasterise_tile(texture, level, tx + i, ty + j).unwrap(),
+            rasterise_tile(texture, level, tx + i, ty + j).expect("tile rasterises"),
         )
     })
 }

@@ -33,8 +33,8 @@ async fn get_tiles(client: &mut Client, keys: &[TileKey]) -> Result<Vec<pb::Tile
     }
     let position = |t: &pb::Tile| {
         keys.iter()
-            .position(|k| pb::TileKey::from(*k) == t.key.unwrap())
-            .unwrap()
+            .position(|k| Some(pb::TileKey::from(*k)) == t.key)
+            .expect("every tile streamed back was asked for")
     };
     tiles.sort_by_key(position);
     Ok(tiles)
@@ -44,7 +44,7 @@ async fn stats(client: &mut Client) -> pb::StatsReply {
     client
         .stats(pb::StatsRequest {})
         .await
-        .unwrap()
+        .expect("Stats answers")
         .into_inner()
 }
 
@@ -63,11 +63,13 @@ fn key(info: &pb::TextureInfo, level: u32, x: u64, y: u64) -> TileKey {
 
 /// A folder of textures for one test, removed when dropped.
 fn scratch_root(files: &[(&str, &str)]) -> tempfile::TempDir {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = tempfile::tempdir().expect("temporary folder");
     for (name, content) in files {
         let path = dir.path().join(name);
-        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
-        std::fs::write(path, content).unwrap();
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent).expect("create the test's folders");
+        }
+        std::fs::write(path, content).expect("write the test's file");
     }
     dir
 }
@@ -534,8 +536,8 @@ async fn a_changed_file_gets_a_new_id() {
 /// change is visible however coarse the file system's timestamps are.
 fn replace_file(path: &Path, content: &str) {
     let temporary = path.with_extension("tmp");
-    std::fs::write(&temporary, content).unwrap();
-    std::fs::rename(&temporary, path).unwrap();
+    std::fs::write(&temporary, content).expect("write the new file");
+    std::fs::rename(&temporary, path).expect("rename it over the old");
 }
 
 /// Parts the f64 scene hands to resvg are counted, so a deep tile that

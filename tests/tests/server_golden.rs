@@ -17,16 +17,21 @@ const FLAT_TOLERANCE: u8 = 2;
 
 /// Compares every tile of `levels`; returns the summary over all of them.
 async fn compare(root: &Path, name: &str, levels: std::ops::RangeInclusive<u32>) -> Golden {
-    let store = TextureStore::new(&vtexd::Config::new(root)).unwrap();
-    let texture = store.open(name, [None, None]).await.unwrap();
+    let store = TextureStore::new(&vtexd::Config::new(root)).expect("store over the textures");
+    let texture = store
+        .open(name, [None, None])
+        .await
+        .expect("the texture opens");
     let side = texture.layout.tile_side();
     let mut total = Golden::default();
     for level in levels {
         let (nx, ny) = texture.layout.level_tiles(level);
         for y in 0..ny {
             for x in 0..nx {
-                let got = rasterise_tile_with(Renderer::Scene, &texture, level, x, y).unwrap();
-                let want = rasterise_tile_with(Renderer::Resvg, &texture, level, x, y).unwrap();
+                let got = rasterise_tile_with(Renderer::Scene, &texture, level, x, y)
+                    .expect("the scene renderer rasterises the tile");
+                let want = rasterise_tile_with(Renderer::Resvg, &texture, level, x, y)
+                    .expect("resvg rasterises the tile");
                 let tag = format!("golden-{}-L{level}-{x}-{y}", name.replace('.', "_"));
                 let g = golden(&tag, side, side, &got, &want, FLAT_TOLERANCE);
                 assert!(

@@ -72,7 +72,8 @@ enum Axis {
 /// Pictures one after another along `axis`, `gap` black pixels apart, on a
 /// black sheet as deep as the deepest.
 fn stack(pictures: &[Pixmap], gap: u32, axis: Axis) -> Option<Pixmap> {
-    let (along, across): (fn(&Pixmap) -> u32, fn(&Pixmap) -> u32) = match axis {
+    type Side = fn(&Pixmap) -> u32;
+    let (along, across): (Side, Side) = match axis {
         Axis::Across => (Pixmap::width, Pixmap::height),
         Axis::Down => (Pixmap::height, Pixmap::width),
     };
