@@ -1,8 +1,8 @@
 //! The box filter: the mean of the texels over the quad's area, each texel a
 //! constant unit square, weighted by the area of it the quad covers. The
 //! level is [`EXTRA_LEVELS`] finer than the footprint's (fewer for lookups
-//! with more than 16 probes, which bounds the texels covered near 4096),
-//! where the minor axis is 8 to 16 texels across.
+//! with more than 4 probes, which bounds the texels covered near
+//! [`MAX_COVERED`]), where the minor axis is 8 to 16 texels across.
 //!
 //! Two ways give the same sum (up to rounding; the tests hold them to each
 //! other): from the tiles' row integrals (see [`super::integral`]), which
@@ -39,8 +39,11 @@ const SUPERSAMPLE: usize = 8;
 /// texel across, an edge inside a texel is smeared over all of it).
 pub const EXTRA_LEVELS: u32 = 3;
 /// Texels (about) one lookup may cover: each extra level quadruples them, so
-/// lookups with many probes read fewer extra levels.
-const MAX_COVERED: u32 = 4096;
+/// lookups with many probes read fewer extra levels: three up to 4 probes,
+/// two up to 16, one up to 64. (A long quad's mean averages its texels'
+/// errors down: at country zoom 8:1, two levels gave 0.71/255 RMSE against
+/// the reference in a third of the time of three, which gave 0.32.)
+const MAX_COVERED: u32 = 1024;
 
 /// A box lookup, prepared: its footprint at the level it reads, and the
 /// whole quad when it is summed from row integrals.
