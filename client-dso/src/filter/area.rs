@@ -41,8 +41,9 @@ pub const EXTRA_LEVELS: u32 = 3;
 /// Texels (about) one lookup may cover: each extra level quadruples them, so
 /// lookups with many probes read fewer extra levels: three up to 4 probes,
 /// two up to 16, one up to 64. (A long quad's mean averages its texels'
-/// errors down: at country zoom 8:1, two levels gave 0.71/255 RMSE against
-/// the reference in a third of the time of three, which gave 0.32.)
+/// errors down: at country zoom 8:1, two levels give 0.71/255 RMSE against
+/// the reference where three gave 0.32, and the lookup bench's ratio-8 box
+/// turned 30° takes half the time.)
 const MAX_COVERED: u32 = 1024;
 
 /// A box lookup, prepared: its footprint at the level it reads, and the
