@@ -54,17 +54,29 @@ pub(super) fn eval<S: TileSource + ?Sized>(taps: &Taps, layout: &Pyramid, src: &
 /// Texels `(i, j)`, `(i+1, j)`, `(i, j+1)`, `(i+1, j+1)` decoded and
 /// interpolated.
 #[inline(always)]
-pub(crate) fn blend([p, q, r, t]: [[u8; 4]; 4], fx: f32, fy: f32) -> [f32; 4] {
-    let lerp = |x: f32, y: f32, w: f32| x + (y - x) * w;
+pub(crate) fn blend(texels: [[u8; 4]; 4], fx: f32, fy: f32) -> [f32; 4] {
+    let [p, q, r, t] = texels;
     if p[3] & q[3] & r[3] & t[3] == 255 {
         // Opaque (nearly every texel of a map): no branch per texel, and
         // alpha is 1 (what interpolating ones gives for weights in [0, 1]).
-        let c = |k: usize| {
-            let d = |v: [u8; 4]| DECODE[v[k] as usize];
-            lerp(lerp(d(p), d(q), fx), lerp(d(r), d(t), fx), fy)
-        };
+        let c = |k: usize| opaque_channel(&texels, k, fx, fy);
         return [c(0), c(1), c(2), 1.0];
     }
     let (a, b, c, d) = (decode(p), decode(q), decode(r), decode(t));
     std::array::from_fn(|k| lerp(lerp(a[k], b[k], fx), lerp(c[k], d[k], fx), fy))
+}
+
+/// Channel `k` of [`blend`] of four opaque texels. (A function, not a
+/// closure, so that it can be inlined by order: where the compiler chose, a
+/// lookup resolved ahead in an incoherent batch called it, 12% more
+/// instructions.)
+#[inline(always)]
+fn opaque_channel([p, q, r, t]: &[[u8; 4]; 4], k: usize, fx: f32, fy: f32) -> f32 {
+    let d = |v: &[u8; 4]| DECODE[v[k] as usize];
+    lerp(lerp(d(p), d(q), fx), lerp(d(r), d(t), fx), fy)
+}
+
+#[inline(always)]
+fn lerp(x: f32, y: f32, w: f32) -> f32 {
+    x + (y - x) * w
 }
