@@ -331,9 +331,10 @@ impl Ellipse {
         texel: impl Fn(i64, i64) -> [u8; 4],
     ) -> [f32; 4] {
         let [ca, cb, cc] = self.conic;
-        // Sums in f32: at most a few hundred weights, each below 1.
-        let mut sum = [0.0f32; 4];
-        let mut total = 0.0f32;
+        // Sums in f32: at most a few hundred weights, each below 1. The
+        // weights' total is the alpha sum plus what translucent texels'
+        // weights lack of it (see `Sums`).
+        let mut sums: Sums = ([0.0f32; 4], 0.0f32);
         self.spans(
             #[inline(always)]
             |j, i0, i1, dy| {
@@ -342,13 +343,11 @@ impl Ellipse {
                 // ca (2 dx + 1) + cb dy, which itself grows by 2 ca.
                 let r2 = (ca * dx + cb * dy) * dx + cc * dy * dy;
                 let step = ca * (2.0 * dx + 1.0) + cb * dy;
-                let (row_sum, row_total) = weigh_row(row(j, i0, i1), (r2, step, 2.0 * ca));
-                for k in 0..4 {
-                    sum[k] += row_sum[k];
-                }
-                total += row_total;
+                sums = weigh_row(row(j, i0, i1), (r2, step, 2.0 * ca), sums);
             },
         );
+        let (sum, lacking) = sums;
+        let total = sum[3] + lacking;
         if !(total > 0.0 && total < f32::INFINITY) {
             let (i, j) = self.nearest();
             return decode(texel(i, j));
@@ -357,19 +356,22 @@ impl Ellipse {
     }
 }
 
-/// A row's sums (of weighted texels, of weights), `r2` the first texel's
-/// r², growing by `step`, which grows by `bend`. Opaque texels are decoded
-/// here; from the first translucent one on the row goes to
-/// [`weigh_translucent`], so that the loop holds no call (around which its
-/// sums would be kept in memory).
+/// A lookup's running sums: of weighted texels, and of what the weights of
+/// translucent texels lack of their weighted alpha (`w − w·a`), so that the
+/// weights' total is `sum[3]` plus it: an opaque texel adds nothing to it,
+/// and no total is kept beside the alpha sum for the map's opaque texels.
+type Sums = ([f32; 4], f32);
+
+/// `sums` with a row's texels added, `r2` the first texel's r², growing by
+/// `step`, which grows by `bend`. Opaque texels are decoded here; from the
+/// first translucent one on the row goes to [`weigh_translucent`], so that
+/// the loop holds no call (around which its sums would be kept in memory).
 #[inline(always)]
 fn weigh_row(
     mut texels: impl Iterator<Item = impl Borrow<[u8; 4]>>,
     (mut r2, mut step, bend): (f64, f64, f64),
-) -> ([f32; 4], f32) {
-    // While every texel is opaque, the weights' total is the alpha channel's
-    // sum (each weight times 1, added in the same order): not kept twice.
-    let mut sum = [0.0f32; 4];
+    (mut sum, lacking): Sums,
+) -> Sums {
     while let Some(p) = texels.next() {
         // Read by reference, byte by byte (a copy is one load, then shifts).
         let p = p.borrow();
@@ -377,7 +379,7 @@ fn weigh_row(
         r2 += step;
         step += bend;
         if p[3] != 255 {
-            return weigh_translucent(*p, w, texels, (r2, step, bend), (sum, sum[3]));
+            return weigh_translucent(*p, w, texels, (r2, step, bend), (sum, lacking));
         }
         // `decode` of an opaque texel.
         let p = [
@@ -390,7 +392,7 @@ fn weigh_row(
             sum[k] += w * p[k];
         }
     }
-    (sum, sum[3])
+    (sum, lacking)
 }
 
 /// [`weigh_row`] from texel `p` (of weight `w`) on, given the sums so far.
@@ -401,14 +403,14 @@ fn weigh_translucent(
     w: f32,
     texels: impl Iterator<Item = impl Borrow<[u8; 4]>>,
     (mut r2, mut step, bend): (f64, f64, f64),
-    (mut sum, mut total): ([f32; 4], f32),
-) -> ([f32; 4], f32) {
+    (mut sum, mut lacking): Sums,
+) -> Sums {
     let mut add = |p: [u8; 4], w: f32| {
         let p = decode(p);
         for k in 0..4 {
             sum[k] += w * p[k];
         }
-        total += w;
+        lacking += w - w * p[3];
     };
     add(p, w);
     for p in texels {
@@ -417,7 +419,7 @@ fn weigh_translucent(
         step += bend;
         add(*p.borrow(), w);
     }
-    (sum, total)
+    (sum, lacking)
 }
 
 /// [`Layout::texel_index`], without its clamps and correction where the
