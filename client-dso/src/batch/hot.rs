@@ -579,7 +579,7 @@ fn blend_block(
                 }
                 opaque[k] = top[3] & top[7] & bottom[3] & bottom[7];
             }
-            let lerp = |x: f32, y: f32, w: f32| x + (y - x) * w;
+            let lerp = bilinear::lerp;
             let (fx, fy) = (&l.fx, &l.fy);
             let mut rgb = [[0.0f32; BLOCK]; 3];
             for (c, d) in decoded.iter().enumerate() {

@@ -76,7 +76,9 @@ fn opaque_channel([p, q, r, t]: &[[u8; 4]; 4], k: usize, fx: f32, fy: f32) -> f3
     lerp(lerp(d(p), d(q), fx), lerp(d(r), d(t), fx), fy)
 }
 
+/// The interpolation every bilinear read uses (the batch's blocks too, so
+/// that their values are the same bit for bit).
 #[inline(always)]
-fn lerp(x: f32, y: f32, w: f32) -> f32 {
+pub(crate) fn lerp(x: f32, y: f32, w: f32) -> f32 {
     x + (y - x) * w
 }
