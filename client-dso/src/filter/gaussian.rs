@@ -451,29 +451,34 @@ const STEPS: usize = 2048;
 /// the exponentials, as linear interpolation between knots is: a call to
 /// `exp` per texel cost more than the rest of the texel's work). Knots past
 /// `STEPS` are never read: they make the table a power of two long, so that
-/// masking the index bounds it.
-static WEIGHTS: [[f64; 2]; KNOTS] = weights();
+/// masking the index bounds it. Values and slopes are in two arrays, so that
+/// a knot's index addresses both without a shift.
+static WEIGHTS: Weights = weights();
 
 /// [`WEIGHTS`]' length.
 const KNOTS: usize = 2 * STEPS;
 
+struct Weights {
+    value: [f64; KNOTS],
+    slope: [f64; KNOTS],
+}
+
 /// The weight of a texel centre at `r²`: zero from the rim out, so that a
 /// span's ends (rounded outwards) need no test. `r²` is finite (a quadratic
-/// form of finite numbers).
+/// form of finite numbers) and not negative but for rounding (a positive
+/// definite form, summed by differences along a row): a rounding below 0
+/// reads the first knot, as 0 does, so no lower clamp is needed. (NaN, which
+/// does not occur, would read the rim's zero.)
 #[inline(always)]
-// `max` then `min`, not `clamp`: the same for finite numbers, fewer
-// instructions (no NaN kept).
-#[allow(clippy::manual_clamp)]
 fn weight(r2: f64) -> f64 {
     const ROUND: f64 = 6_755_399_441_055_744.0;
-    let x = r2.max(0.0).min(1.0) * STEPS as f64;
+    let x = r2.min(1.0) * STEPS as f64;
     // The nearest knot: adding 1.5 · 2^52 rounds x to an integer, which is
     // then the low bits of the sum (no conversion instruction), and at most
     // STEPS: the mask changes nothing, but for the compiler bounds it.
     let y = x + ROUND;
     let k = y.to_bits() as usize & (KNOTS - 1);
-    let [value, slope] = WEIGHTS[k];
-    value + slope * (x - (y - ROUND))
+    WEIGHTS.value[k] + WEIGHTS.slope[k] * (x - (y - ROUND))
 }
 
 /// `e^−x` for `x ∈ [0, ALPHA]`, by its series (`exp` is not `const`).
@@ -487,17 +492,21 @@ const fn exp_neg(x: f64) -> f64 {
     sum
 }
 
-const fn weights() -> [[f64; 2]; KNOTS] {
+const fn weights() -> Weights {
     let rim = exp_neg(ALPHA);
-    let mut table = [[0.0; 2]; KNOTS];
+    let mut table = Weights {
+        value: [0.0; KNOTS],
+        slope: [0.0; KNOTS],
+    };
     let mut k = 0;
     while k <= STEPS {
         let e = exp_neg(ALPHA * k as f64 / STEPS as f64);
-        table[k] = [e - rim, -ALPHA / STEPS as f64 * e];
+        table.value[k] = e - rim;
+        table.slope[k] = -ALPHA / STEPS as f64 * e;
         k += 1;
     }
     // Exactly zero at the rim, where every r² ≥ 1 lands.
-    table[STEPS][0] = 0.0;
+    table.value[STEPS] = 0.0;
     table
 }
 
@@ -583,12 +592,13 @@ mod tests {
 
     #[test]
     fn weights_fall_to_zero_at_the_rim() {
-        assert_eq!(WEIGHTS[STEPS][0], 0.0);
-        assert!((WEIGHTS[0][0] - (1.0 - (-ALPHA).exp())).abs() < 1e-15);
+        assert_eq!(WEIGHTS.value[STEPS], 0.0);
+        assert!((WEIGHTS.value[0] - (1.0 - (-ALPHA).exp())).abs() < 1e-15);
         assert!(weight(1.0 - 1e-12) < 1e-9);
         for outside in [1.0, 1.0 + 1e-12, 1.5, 1e300, f64::INFINITY] {
             assert_eq!(weight(outside), 0.0, "r² = {outside}");
         }
-        assert_eq!(weight(-1e-17), WEIGHTS[0][0]);
+        // Rounding below zero: the first knot, along its tangent.
+        assert!((weight(-1e-12) - WEIGHTS.value[0]).abs() < 1e-11);
     }
 }
