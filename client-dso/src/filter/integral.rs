@@ -107,7 +107,7 @@ impl RowIntegrals {
         let n = verts.len();
         if extent == Extent::WHOLE.within(self.side) {
             for k in 0..n {
-                self.edge::<false>(texels, extent, verts[k], verts[(k + 1) % n], &mut sum);
+                self.edge_inside(texels, verts[k], verts[(k + 1) % n], &mut sum);
             }
         } else {
             for k in 0..n {
@@ -115,6 +115,105 @@ impl RowIntegrals {
             }
         }
         sum
+    }
+
+    /// [`RowIntegrals::edge`] within the tile's pixels (the extent is the
+    /// whole tile), the same arithmetic in the same order, so the same sums,
+    /// in two passes over [`ROWS`] rows at a time: first where the edge
+    /// crosses each row and which texels those stretches end in, side by
+    /// side; then the rows' tables read at those texels. (In one pass the
+    /// walk kept more numbers than there are registers, and spent a third of
+    /// its instructions moving them to memory and back.)
+    #[inline(always)]
+    fn edge_inside(&self, texels: &[u8], p: [f64; 2], q: [f64; 2], sum: &mut [f64; 4]) {
+        if p[1] == q[1] {
+            return;
+        }
+        let (lo, hi, sign) = if p[1] < q[1] {
+            (p, q, 1.0)
+        } else {
+            (q, p, -1.0)
+        };
+        let side = self.side;
+        let side_f64 = side as f64;
+        let first = floor(lo[1].clamp(0.0, side_f64)) as usize;
+        let end = (floor(hi[1].clamp(0.0, side_f64)) as usize + 1).min(side);
+        let (stride, row_bytes) = (side + 1, side * 4);
+        let (Some(corners), Some(pixels)) = (
+            self.corners.get(first * stride..end * stride),
+            texels.get(first * row_bytes..end * row_bytes),
+        ) else {
+            // A short buffer: the walk that reads its missing texels as zero.
+            let whole = Extent::WHOLE.within(side);
+            return self.edge::<false>(texels, whole, p, q, sum);
+        };
+        let dxdy = (hi[0] - lo[0]) / (hi[1] - lo[1]);
+        // Where the edge is at height `y`: its ends exactly, as `edge` takes them.
+        let x_at = |y: f64, end: [f64; 2]| {
+            if y == end[1] {
+                end[0]
+            } else {
+                lo[0] + (y - lo[1]) * dxdy
+            }
+        };
+        let last = (side - 1) as f64;
+        let mut acc = [0.0f64; 4];
+        let rows = end - first;
+        let mut r0 = 0;
+        while r0 < rows {
+            // Each row's stretch [a, b], its rise, and the texels holding a
+            // and b (from `first + r0`, side by side).
+            let mut rise = [0.0f64; ROWS];
+            let (mut a, mut b) = ([0.0f64; ROWS], [0.0f64; ROWS]);
+            let (mut left, mut right) = ([0.0f64; ROWS], [0.0f64; ROWS]);
+            let (mut i, mut j) = ([0usize; ROWS], [0usize; ROWS]);
+            let bottom0 = (first + r0) as f64;
+            for k in 0..ROWS {
+                // (`bottom0 + k`: the row's index, exactly.)
+                let bottom = bottom0 + k as f64;
+                let y0 = if bottom > lo[1] { bottom } else { lo[1] };
+                let top = bottom + 1.0;
+                let y1 = if hi[1] <= top { hi[1] } else { top };
+                let (x0, x1) = (x_at(y0, lo), x_at(y1, hi));
+                rise[k] = y1 - y0;
+                (a[k], b[k]) = if x0 <= x1 { (x0, x1) } else { (x1, x0) };
+                (i[k], left[k]) = cell(a[k], 0.0, last);
+                (j[k], right[k]) = cell(b[k], 0.0, last);
+            }
+            let n = (rows - r0).min(ROWS);
+            for k in 0..n {
+                // Texel `i` of row `r0 + k`: its corners, and its pixel.
+                let (row_corners, row_texels) = ((r0 + k) * stride, (r0 + k) * side);
+                let read = |i: usize| {
+                    let g = corners.get(row_corners + i..row_corners + i + 2);
+                    let t = pixels.as_chunks::<4>().0.get(row_texels + i);
+                    match (g, t) {
+                        (Some(g), Some(t)) => (g[0], g[1], decode(*t).map(f64::from)),
+                        _ => ([0.0; 4], [0.0; 4], [0.0; 4]),
+                    }
+                };
+                let (g0, g1, t) = read(i[k]);
+                let (a, b, left) = (a[k], b[k], left[k]);
+                let mean: [f64; 4] = if b <= left + 1.0 {
+                    // Within one texel F is linear: its mean is its value midway.
+                    let f = 0.5 * (a + b) - left;
+                    std::array::from_fn(|c| g1[c] - g0[c] + (f - 0.5) * t[c])
+                } else {
+                    let ga = integral(g0, g1, t, a - left);
+                    let (h0, h1, u) = read(j[k]);
+                    let gb = integral(h0, h1, u, b - right[k]);
+                    let scale = 1.0 / (b - a);
+                    std::array::from_fn(|c| (gb[c] - ga[c]) * scale)
+                };
+                for c in 0..4 {
+                    acc[c] += rise[k] * mean[c];
+                }
+            }
+            r0 += ROWS;
+        }
+        for k in 0..4 {
+            sum[k] += sign * acc[k];
+        }
     }
 
     /// One edge's part of [`RowIntegrals::boundary`]: row by row, the rise
@@ -198,6 +297,9 @@ impl RowIntegrals {
         }
     }
 }
+
+/// Rows [`RowIntegrals::edge_inside`] plans at once.
+const ROWS: usize = 8;
 
 /// The mean of `F` over `[a, b]` (either order) along a row: `corners` are
 /// the row's `G` at its texel corners, `pixels` its texels, `[first, last]`
@@ -334,6 +436,26 @@ mod tests {
                 // ∮ F dy has the polygon's orientation; the covered areas have none.
                 prop_assert!((got[k] * area.signum() - want[k]).abs() < 1e-9, "channel {}: {:?} vs {:?}", k, got, want);
             }
+        }
+
+        /// The two-pass walk inside a tile is the one-pass walk, bit for bit,
+        /// on edges anywhere in the tile (on texel borders too).
+        #[test]
+        fn the_walk_inside_is_the_general_walk(
+            seed in any::<u64>(),
+            p in prop::array::uniform2(0.0f64..SIDE as f64),
+            q in prop::array::uniform2(0.0f64..SIDE as f64),
+            snap in 0u8..16,
+        ) {
+            let tex = texels(seed);
+            let table = RowIntegrals::new(&tex, SIDE);
+            let on = |v: f64, bit: u8| if snap & bit != 0 { v.round() } else { v };
+            let (p, q) = ([on(p[0], 1), on(p[1], 2)], [on(q[0], 4), on(q[1], 8)]);
+            let whole = Extent::WHOLE.within(SIDE);
+            let (mut got, mut want) = ([0.0f64; 4], [0.0f64; 4]);
+            table.edge_inside(&tex, p, q, &mut got);
+            table.edge::<false>(&tex, whole, p, q, &mut want);
+            prop_assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "{:?} vs {:?}", got, want);
         }
 
         #[test]
