@@ -21,7 +21,7 @@ use super::{Scratch, texels};
 use crate::colour::decode;
 use crate::footprint::{Footprint, cross, length};
 use crate::pyramid::Pyramid;
-use crate::source::{self, Plan, TileSource, Window};
+use crate::source::{self, Plan, Planner, TileSource, Window};
 use vtex_proto::tiling::{Layout, TexelRect, WrapMode};
 
 /// Width below which a quad counts as degenerate (a segment or a point) and
@@ -55,10 +55,11 @@ pub struct Lookup {
 }
 
 impl Lookup {
-    pub(super) fn new(fp: &Footprint, layout: &Pyramid) -> Lookup {
+    /// `planner` remembers the tile the last lookup was planned onto.
+    pub(super) fn new(fp: &Footprint, layout: &Pyramid, planner: &mut Planner) -> Lookup {
         let fp = own_level(fp, layout);
         Lookup {
-            whole: Whole::new(&fp, layout),
+            whole: Whole::new(&fp, layout, planner),
             fp,
         }
     }
@@ -244,7 +245,7 @@ const MAX_WHOLE_SPAN: i64 = 1024;
 
 impl Whole {
     /// `None` when the row integrals are not used: the quad is too large.
-    fn new(fp: &Footprint, layout: &Pyramid) -> Option<Whole> {
+    fn new(fp: &Footprint, layout: &Pyramid, planner: &mut Planner) -> Option<Whole> {
         let (c, a, b) = axes(fp, layout);
         let corners =
             [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)].map(|(s, r): (f64, f64)| {
@@ -271,7 +272,7 @@ impl Whole {
             y1: (ceil(max_y) as i64).max(y0 + 1),
         };
         let area = cross(a, b);
-        let plan = source::plan(layout, fp.level, rect);
+        let plan = planner.plan(layout, fp.level, rect);
         Some(Whole {
             corners,
             area,
@@ -640,7 +641,7 @@ mod tests {
             let pyramid = Pyramid::new(layout);
             let fp = footprint::footprint(&quad, level0(&layout), layout.max_level(), 32.0).unwrap();
             let fp = own_level(&fp, &pyramid);
-            let whole = Whole::new(&fp, &pyramid);
+            let whole = Whole::new(&fp, &pyramid, &mut Planner::default());
             prop_assume!(whole.is_some());
             let got = whole.unwrap().mean(&pyramid, fp.level, &source).unwrap();
             let want = by_slices(&fp, &pyramid, &source, &mut Scratch::default());
@@ -666,7 +667,7 @@ mod tests {
             let quad = parallelogram([u, v], [stretch * c, stretch * s], [-s, c]);
             let fp = footprint::footprint(&quad, level0(&layout), layout.max_level(), 32.0).unwrap();
             let fp = own_level(&fp, &pyramid);
-            let whole = Whole::new(&fp, &pyramid);
+            let whole = Whole::new(&fp, &pyramid, &mut Planner::default());
             prop_assert!(whole.is_some(), "{fp:?}");
             let got = whole.unwrap().mean(&pyramid, fp.level, &source).unwrap();
             let want = by_slices(&fp, &pyramid, &source, &mut Scratch::default());

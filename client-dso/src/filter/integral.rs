@@ -35,6 +35,7 @@ impl Extent {
     };
 
     /// Cut to a tile `side` pixels across (`side` > 0), and never empty.
+    #[inline(always)]
     fn within(self, side: usize) -> Extent {
         let cut = |[a, b]: [usize; 2]| {
             let b = b.min(side - 1);

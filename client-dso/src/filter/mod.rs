@@ -130,7 +130,7 @@ impl Filter {
                 let fine = bilinear::prepare(fp.center, fine, layout, planner);
                 Prepared::Trilinear(coarse, fine, weight)
             }
-            Filter::Box => Prepared::Box(area::Lookup::new(fp, layout)),
+            Filter::Box => Prepared::Box(area::Lookup::new(fp, layout, planner)),
             Filter::Gaussian => Prepared::Gaussian(gaussian::ellipse(fp, layout)),
             Filter::Reference => Prepared::Reference(Box::new(reference::Grid::new(fp, layout))),
         }
