@@ -145,7 +145,8 @@ fn run_with(
         Filter::Bilinear => Some(hot::BILINEAR),
         Filter::Trilinear => Some(hot::TRILINEAR),
         Filter::Gaussian => Some(hot::GAUSSIAN),
-        Filter::Box | Filter::Reference => None,
+        Filter::Box => Some(hot::BOX),
+        Filter::Reference => None,
     };
     let isotropic = matches!(
         settings.filter,
@@ -159,6 +160,9 @@ fn run_with(
         );
     }
     let mut hot: [Option<Hot>; hot::SLOTS] = [None; hot::SLOTS];
+    // The plan that made each hot tile hot (box lookups read a tile only
+    // when they are planned onto it).
+    let mut plans: [Option<Plan>; hot::SLOTS] = [None; hot::SLOTS];
     let mut planner = Planner::default();
     let mut nonfinite = 0;
     let mut general = 0;
@@ -191,13 +195,21 @@ fn run_with(
             // Lookups whose texels lie in tiles the last ones read skip the
             // plan, the search and the dispatch below.
             let held = hot.map(|h| h.and_then(|h| tiles.hot(h, layout)));
+            let mut planned: hot::Planned<'_> = [None; hot::SLOTS];
+            if kind == hot::BOX {
+                for (p, (h, plan)) in planned.iter_mut().zip(hot.iter().zip(plans)) {
+                    *p = h.zip(plan).and_then(|(h, plan)| Some((plan, tiles.integrals_of(h)?)));
+                }
+            }
             let run = match kind {
                 hot::POINT => hot::run::<{ hot::POINT }>,
                 hot::BILINEAR => hot::run::<{ hot::BILINEAR }>,
                 hot::TRILINEAR => hot::run::<{ hot::TRILINEAR }>,
-                _ => hot::run::<{ hot::GAUSSIAN }>,
+                hot::GAUSSIAN => hot::run::<{ hot::GAUSSIAN }>,
+                _ => hot::run::<{ hot::BOX }>,
             };
-            let (done, skipped) = run(&held, texture, settings, quads, out, lanes, index);
+            let (done, skipped) =
+                run(&held, &planned, texture, settings, quads, out, lanes, index);
             index += done;
             nonfinite += skipped;
             if index == quads.len() {
@@ -221,7 +233,9 @@ fn run_with(
         // An incoherent batch (a ray tracer's) rarely reads the tile the
         // last lookup read: the rest of it is resolved ahead.
         general += 1;
+        // (Not box lookups: their tiles are few and their sums long.)
         if let Some(k) = kind
+            && k != hot::BOX
             && ahead_from.is_none()
             && general > INCOHERENT_AFTER
             && general * 4 > index
@@ -237,8 +251,14 @@ fn run_with(
             continue;
         }
         let (q, out) = (&quads[index], &mut out[index]);
+        let box_lane = match kind {
+            Some(hot::BOX) => lanes.boxes[index],
+            _ => None,
+        };
         let fp = if isotropic && lanes.common[index] {
             Some(Footprint::isotropic(lanes.center[index], lanes.lod[index]))
+        } else if box_lane.is_some() {
+            box_lane
         } else {
             footprint::footprint_for(
                 q,
@@ -274,6 +294,7 @@ fn run_with(
                         let at = hot::slot(level);
                         if hot[at].is_some_and(|h| h.entry != entry) {
                             hot[at + 1] = hot[at];
+                            plans[at + 1] = plans[at];
                         }
                         hot[at] = Some(Hot {
                             level,
@@ -281,6 +302,7 @@ fn run_with(
                             oy: oy - shift.1,
                             entry,
                         });
+                        plans[at] = Some(plan);
                     }
                 }
             }
@@ -323,12 +345,24 @@ pub(crate) struct Lanes {
     pub common: Vec<bool>,
     /// Gaussian: each lookup's ellipse.
     pub ellipses: Ellipses,
+    /// Box: each lookup's footprint, when it is common
+    /// ([`footprint::area_footprint`]).
+    pub boxes: Vec<Option<Footprint>>,
 }
 
 impl Lanes {
     #[inline(always)]
     fn compute(&mut self, quads: &[Quad], texture: &Texture, settings: &Settings) {
         let layout = &texture.pyramid;
+        if settings.filter == Filter::Box {
+            let cap = footprint::anisotropy_cap(settings.max_anisotropy);
+            let (level0, max_level) = (texture.level0, layout.max_level());
+            self.boxes.clear();
+            self.boxes.extend(quads.iter().map(|q| {
+                footprint::area_footprint(q, level0, max_level, cap, settings.width)
+            }));
+            return;
+        }
         if settings.filter == Filter::Gaussian {
             let (level0, max_anisotropy) = (texture.level0, settings.max_anisotropy);
             return self
@@ -707,6 +741,12 @@ impl BatchTiles {
             side_f64: layout.tile_side() as f64,
             texels: &tile.texels[..],
         })
+    }
+
+    /// The row integrals of a hot tile, when made.
+    #[inline]
+    fn integrals_of(&self, hot: Hot) -> Option<&RowIntegrals> {
+        self.entries.get(hot.entry)?.1.as_ref()?.integrals()
     }
 
     /// Makes the row integrals of a tile the batch holds, if it lacks them.

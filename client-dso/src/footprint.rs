@@ -161,7 +161,14 @@ fn level_and_probes_from(
     let width = cross(a_texels0, b_texels0).abs() / major;
     let minor = width.max(major / max_anisotropy);
     let level = finest_level_spanning_one_texel(minor).clamp(0, max_level as i64) as u32;
-    // Probes about one (widened) minor axis apart, and at least a texel.
+    (level, probes(major, minor, level, max_anisotropy))
+}
+
+/// The probes of a footprint whose axes are `major` and (widened) `minor`
+/// long in texels of level 0, read at `level`: about one minor axis apart,
+/// and at least a texel. `max_anisotropy` is an [`anisotropy_cap`].
+#[inline(always)]
+fn probes(major: f64, minor: f64, level: u32, max_anisotropy: f64) -> u32 {
     let spacing = minor.max(1.0 / (1u64 << level) as f64);
     // The cap is in [1, 64]: its ceiling without a libm call.
     let whole_cap = max_anisotropy as u32 as f64;
@@ -178,7 +185,7 @@ fn level_and_probes_from(
     } else {
         whole
     };
-    (level, probes.max(1))
+    probes.max(1)
 }
 
 /// The largest cap a caller may ask for: it bounds a lookup's probes.
@@ -414,19 +421,26 @@ pub(crate) fn centers_and_lods(
         ) = lane_axes(q, level0_texels, width);
         let major = if la >= lb { la } else { lb };
         let common = bounded & (f64::MIN_POSITIVE..=f64::MAX).contains(&major);
-        // `lod` of the root, whose exponent and mantissa are read from its bits.
-        let bits = major.sqrt().to_bits();
-        let exponent =
-            f64::from_bits(0x4330_0000_0000_0000 | ((bits >> 52) & 0x7ff)) - 4503599627370496.0;
-        let mantissa = f64::from_bits((bits & ((1u64 << 52) - 1)) | (1023u64 << 52));
-        let log2 = (exponent - 1023.0) + (mantissa - 1.0);
         *center = [
             c[0].clamp(bounds[0][0], bounds[0][1]),
             c[1].clamp(bounds[1][0], bounds[1][1]),
         ];
-        *lod = (-log2).clamp(0.0, max_level);
+        *lod = lod_of_squared(major, max_level);
         *is_common = common;
     }
+}
+
+/// [`lod`] of the root of `squared` (a positive normal number), whose
+/// exponent and mantissa are read from its bits: the same value, without a
+/// branch.
+#[inline(always)]
+fn lod_of_squared(squared: f64, max_level: f64) -> f64 {
+    let bits = squared.sqrt().to_bits();
+    let exponent =
+        f64::from_bits(0x4330_0000_0000_0000 | ((bits >> 52) & 0x7ff)) - 4503599627370496.0;
+    let mantissa = f64::from_bits((bits & ((1u64 << 52) - 1)) | (1023u64 << 52));
+    let log2 = (exponent - 1023.0) + (mantissa - 1.0);
+    (-log2).clamp(0.0, max_level)
 }
 
 /// Where [`centers_and_lods`] keeps the centres of point, bilinear and
@@ -486,6 +500,41 @@ pub(crate) fn area_lane(
         c[1].clamp(-CENTER_LIMIT, CENTER_LIMIT),
     ];
     (center, major, minor, level as u32, common)
+}
+
+/// [`footprint_for`] with `area` of a quad whose footprint is common (see
+/// [`area_lane`]), from the same arithmetic: the same footprint; `None` for
+/// any other quad (whose footprint is left for [`footprint_for`]).
+/// `max_anisotropy` is an [`anisotropy_cap`].
+#[inline(always)]
+pub(crate) fn area_footprint(
+    quad: &Quad,
+    level0_texels: (f64, f64),
+    max_level: u32,
+    max_anisotropy: f64,
+    width: f64,
+) -> Option<Footprint> {
+    let (center, major, minor, level, common) =
+        area_lane(quad, level0_texels, max_level, max_anisotropy, width);
+    if !common {
+        return None;
+    }
+    // The axes in texels of level 0, as `level_and_probes_from` takes them.
+    let (w, h) = level0_texels;
+    let at = [major[0] * w, major[1] * h];
+    let bt = [minor[0] * w, minor[1] * h];
+    let (la, lb) = (squared(at), squared(bt));
+    let length = la.sqrt();
+    let extent = (cross(at, bt).abs() / length).max(length / max_anisotropy);
+    Some(Footprint {
+        center,
+        major,
+        minor,
+        level,
+        probes: probes(length, extent, level, max_anisotropy),
+        lod: lod_of_squared(la.max(lb), max_level as f64),
+        max_anisotropy,
+    })
 }
 
 /// A quad's centre and axes after the width multiplier and [`bounded`], in
@@ -635,6 +684,39 @@ mod tests {
         #[test]
         fn exponent_level_is_the_ceiling_of_the_logarithm(extent in 1e-12f64..1e12) {
             prop_assert_eq!(finest_level_spanning_one_texel(extent), (-extent.log2()).ceil() as i64);
+        }
+
+        /// The batch's footprint of a common quad is `footprint_for`'s, bit for
+        /// bit (and the quads it leaves are few: ordinary ones are common).
+        #[test]
+        fn area_footprint_is_footprint_for(
+            corners in prop::array::uniform4(prop::array::uniform2(-2.0f64..3.0)),
+            center in prop::array::uniform2(-1e3f64..1e3), log_size in -14.0f64..2.0,
+            max_level in 0u32..40, aniso in prop::sample::select(vec![1.0, 4.5, 32.0, 64.0]),
+            width in prop::sample::select(vec![1.0, 0.5, 3.0, -1.0, f64::NAN]),
+            zero in 0usize..5,
+        ) {
+            let size = 10f64.powf(log_size);
+            let mut quad = corners.map(|p| [center[0] + size * p[0], center[1] + size * p[1]]);
+            // Degenerate quads: a corner on another, or all on one point.
+            if zero < 4 {
+                quad[zero] = quad[(zero + 1) % 4];
+            }
+            let level0 = (256.0 * 64.0, 128.0 * 64.0);
+            let cap = anisotropy_cap(aniso);
+            let want = footprint_for(&quad, level0, max_level, aniso, width, true);
+            if let Some(got) = area_footprint(&quad, level0, max_level, cap, width) {
+                let want = want.expect("a common quad has a footprint");
+                let bits = |f: &Footprint| (
+                    f.center.map(f64::to_bits), f.major.map(f64::to_bits),
+                    f.minor.map(f64::to_bits), f.level, f.probes, f.lod.to_bits(),
+                    f.max_anisotropy.to_bits(),
+                );
+                prop_assert_eq!(bits(&got), bits(&want), "{:?} vs {:?}", got, want);
+            } else {
+                // Left out: degenerate, tiny (subnormal in texels) or huge quads.
+                prop_assert!(zero < 4 || !(-12.0..-1.0).contains(&log_size), "{:?} left out", quad);
+            }
         }
 
         #[test]

@@ -76,13 +76,10 @@ pub struct Planner {
 impl Planner {
     #[inline]
     pub fn plan(&mut self, layout: &Pyramid, level: u32, rect: TexelRect) -> Plan {
-        let side = layout.tile_side() as i64;
         let slot = &mut self.last[(level & 1) as usize];
         if let Some((l, ox, oy, plan)) = *slot
             && l == level
-            && rect.x1 <= ox + side
-            && rect.y1 <= oy + side
-            && starts_inside(layout, level, rect, plan)
+            && plan_holds(layout, level, rect, plan, (ox, oy))
         {
             return plan;
         }
@@ -93,6 +90,21 @@ impl Planner {
         }
         made
     }
+}
+
+/// Whether [`plan`] makes `plan` for `rect` (of `level`), given where the
+/// tile's first pixel is in level texels, shifted as `plan` shifts them: the
+/// rectangle ends within the tile's pixels and starts in its interior.
+#[inline]
+pub(crate) fn plan_holds(
+    layout: &Pyramid,
+    level: u32,
+    rect: TexelRect,
+    plan: Plan,
+    (ox, oy): (i64, i64),
+) -> bool {
+    let side = layout.tile_side() as i64;
+    rect.x1 <= ox + side && rect.y1 <= oy + side && starts_inside(layout, level, rect, plan)
 }
 
 /// Whether `rect` starts in the interior of `plan`'s tile, inside the level,

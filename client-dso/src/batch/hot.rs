@@ -10,14 +10,17 @@ use super::Lanes;
 use crate::client::Texture;
 use crate::colour::{self, DECODE, Output, decode};
 use crate::filter::round::{self, floor};
-use crate::filter::{self, Settings, bilinear, gaussian};
-use crate::footprint::{self, Quad};
+use crate::filter::integral::RowIntegrals;
+use crate::filter::{self, Settings, area, bilinear, gaussian};
+use crate::footprint::{self, Footprint, Quad};
+use crate::source::{self, Plan};
 use vtex_proto::tiling::{Layout, TexelRect, WrapMode};
 
 pub(super) const POINT: u8 = 0;
 pub(super) const BILINEAR: u8 = 1;
 pub(super) const TRILINEAR: u8 = 2;
 pub(super) const GAUSSIAN: u8 = 3;
+pub(super) const BOX: u8 = 4;
 
 /// A tile of the batch the last lookup at its level (parity) read: the level,
 /// the level texel of its first pixel (in the period last read, as
@@ -111,6 +114,11 @@ impl HotTexels<'_> {
 
 /// Hot tiles, two per level parity (see [`SLOTS`]).
 pub(super) type Held<'a> = [Option<HotTexels<'a>>; SLOTS];
+
+/// For box lookups, per slot of [`Held`]: the plan that made its tile hot
+/// and the tile's row integrals (kept apart: the other filters' lookups
+/// copy hot tiles, some per lookup).
+pub(super) type Planned<'a> = [Option<(Plan, &'a RowIntegrals)>; SLOTS];
 
 /// Hot tiles kept: two per level parity (trilinear lookups alternate two
 /// levels), the last made hot first, since a grid across a tile border
@@ -283,8 +291,10 @@ pub(super) enum Step {
 /// Filters lookups from the start of `quads` while their texels lie in
 /// `hot`; returns how many it did and how many of those had a non-finite
 /// corner.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn run<const KIND: u8>(
     hot: &Held<'_>,
+    planned: &Planned<'_>,
     texture: &Texture,
     settings: &Settings,
     quads: &[Quad],
@@ -294,14 +304,16 @@ pub(super) fn run<const KIND: u8>(
 ) -> (usize, usize) {
     crate::wide::vectorized(
         #[inline(always)]
-        || run_in::<KIND>(hot, texture, settings, quads, out, lanes, from),
+        || run_in::<KIND>(hot, planned, texture, settings, quads, out, lanes, from),
     )
 }
 
 /// [`run`]'s body, inlined into the build of it [`crate::wide`] picks.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn run_in<const KIND: u8>(
     hot: &Held<'_>,
+    planned: &Planned<'_>,
     texture: &Texture,
     settings: &Settings,
     quads: &[Quad],
@@ -323,6 +335,15 @@ fn run_in<const KIND: u8>(
         }
         Step::Elsewhere => Some(done),
     };
+    if KIND == BOX {
+        for (done, (fp, out)) in lanes.boxes[from..].iter().zip(out.iter_mut()).enumerate() {
+            let step = box_filter(hot, planned, texture, settings, fp);
+            if let Some(done) = record(done, step, out) {
+                return (done, nonfinite);
+            }
+        }
+        return (quads.len(), nonfinite);
+    }
     if KIND == GAUSSIAN {
         for (done, (q, out)) in quads.iter().zip(out.iter_mut()).enumerate() {
             let e = lanes.ellipses.get(from + done);
@@ -728,6 +749,36 @@ fn gaussian(
     Step::Value(finish(e.weigh(row, |i, j| t.texel(i, j)), settings.output))
 }
 
+/// A box lookup, given its footprint when it was common (see [`Lanes`]),
+/// from the hot tile of its level it is planned onto (as
+/// [`Planner`](crate::source::Planner) plans); any other goes the general
+/// way.
+#[inline(always)]
+fn box_filter(
+    hot: &Held<'_>,
+    planned: &Planned<'_>,
+    texture: &Texture,
+    settings: &Settings,
+    fp: &Option<Footprint>,
+) -> Step {
+    let layout = &texture.pyramid;
+    let Some(quad) = fp.as_ref().and_then(|fp| area::InTile::new(fp, layout)) else {
+        return Step::Elsewhere;
+    };
+    let (level, rect) = quad.reads();
+    let Some((t, table)) = (0..2).find_map(|k| {
+        let t = held(hot, level, k)?;
+        let (plan, table) = planned[(slot(level) + k) % SLOTS]?;
+        source::plan_holds(layout, level, rect, plan, (t.ox, t.oy)).then_some((t, table))
+    }) else {
+        return Step::Elsewhere;
+    };
+    Step::Value(finish(
+        quad.mean(t.texels, table, (t.ox, t.oy)),
+        settings.output,
+    ))
+}
+
 /// A gaussian lookup whose texels cross a clamped or black edge of their
 /// level, beyond the tiles' gutters: it reads the edge texels past a clamped
 /// edge and transparent black past a black one, as a [`Window`] does, in
@@ -862,7 +913,9 @@ mod tests {
         settings: &Settings,
         quads: &[Quad],
     ) -> Result<(), TestCaseError> {
-        let source = Synthetic::new(layout, hashed_texel);
+        // With the tiles' row integrals, as the L1 has them (a box is summed
+        // from them where a source has them).
+        let source = Synthetic::integrated(layout, hashed_texel);
         let filter = settings.filter;
         let texture = Texture::new(3, "t", layout);
         let cache = TileCache::new(1 << 30);
@@ -1024,6 +1077,33 @@ mod tests {
         });
     }
 
+    /// Box lookups a texel or less across at the deepest level, sliding over
+    /// a tile border: their texels lie in both tiles' pixels (one's interior,
+    /// the other's gutter) for a few texels, and each is read from the tile
+    /// it is planned onto, whichever is hot (their row integrals differ in
+    /// rounding, so the values show which).
+    #[test]
+    fn box_lookups_across_a_tile_border_read_the_planned_tile() {
+        let layout = world([WrapMode::Clamp, WrapMode::Clamp]);
+        let level = layout.max_level();
+        let size = layout.level_size(level);
+        let (w, h) = (size.width as f64, size.height as f64);
+        let border = f64::from(layout.tile_size()) * 5.0;
+        let slide = |forth: bool| -> Vec<Quad> {
+            (0..64)
+                .map(|k| {
+                    let k = if forth { k } else { 63 - k };
+                    let x = border - 6.0 + k as f64 * 0.1875;
+                    let c = [x / w, (border + 10.3) / h];
+                    parallelogram(c, [0.6 / w, 0.0], [0.0, 0.6 / h])
+                })
+                .collect()
+        };
+        for forth in [true, false] {
+            same_as_alone(layout, &Settings::new(Filter::Box), &slide(forth)).unwrap();
+        }
+    }
+
     /// A case the proptest below found: trilinear lookups along the seam of
     /// a periodic v (at v = 0), whose texels lie in the gutter of the last
     /// row of tiles and in the first row's: the second run must find the
@@ -1098,14 +1178,14 @@ mod tests {
             u in -0.1f64..1.1, v in -0.1f64..1.1, log_size in -5.0f64..-1.0,
             angle in 0.0f64..std::f64::consts::TAU, log_stretch in 0.0f64..3.0,
             jitter in prop::collection::vec(-0.6f64..0.6, 1..40),
-            f in 0usize..4, wu in 0usize..3, wv in 0usize..3, encoded in prop::bool::ANY,
+            f in 0usize..5, wu in 0usize..3, wv in 0usize..3, encoded in prop::bool::ANY,
             holes in prop::collection::vec(0usize..400, 0..3), scatter in prop::bool::ANY,
             width in prop::sample::select(vec![1.0, 0.5, 3.0, -1.0, f64::NAN]),
             anisotropy in prop::sample::select(vec![32.0, 1.0, 4.5, 64.0]),
             baseline in prop::bool::ANY,
         ) {
             let layout = world([WRAPS[wu], WRAPS[wv]]);
-            let filter = [Filter::Point, Filter::Bilinear, Filter::Trilinear, Filter::Gaussian][f];
+            let filter = [Filter::Point, Filter::Bilinear, Filter::Trilinear, Filter::Gaussian, Filter::Box][f];
             let mut quads = grid([u, v], 10f64.powf(log_size), angle, log_stretch.exp2(), 20, &jitter);
             if scatter {
                 // Out of order, as a ray tracer's batch: few lookups share a tile.
@@ -1135,11 +1215,11 @@ mod tests {
         fn batch_equals_lookups_alone_far_out(
             log_u in -12.0f64..6.0, negative in prop::bool::ANY, v in -2.0f64..3.0,
             log_size in -14.0f64..1.0, angle in 0.0f64..std::f64::consts::TAU,
-            log_stretch in 0.0f64..6.0, f in 0usize..4, wu in 0usize..3, wv in 0usize..3,
+            log_stretch in 0.0f64..6.0, f in 0usize..5, wu in 0usize..3, wv in 0usize..3,
             baseline in prop::bool::ANY,
         ) {
             let layout = world([WRAPS[wu], WRAPS[wv]]);
-            let filter = [Filter::Point, Filter::Bilinear, Filter::Trilinear, Filter::Gaussian][f];
+            let filter = [Filter::Point, Filter::Bilinear, Filter::Trilinear, Filter::Gaussian, Filter::Box][f];
             let u = if negative { -1.0 } else { 1.0 } * 10f64.powf(log_u);
             let quads = grid([u, v], 10f64.powf(log_size), angle, log_stretch.exp2(), 8, &[0.0]);
             crate::wide::BASELINE.set(baseline);

@@ -15,7 +15,7 @@
 //! summed with those weights, which costs per texel covered.
 
 use super::coverage::Grid;
-use super::integral::Extent;
+use super::integral::{Extent, RowIntegrals};
 use super::round::{EXACT_BELOW, ceil};
 use super::{Scratch, texels};
 use crate::colour::decode;
@@ -68,6 +68,13 @@ impl Lookup {
     #[cfg(test)]
     pub(super) fn footprint(&self) -> &Footprint {
         &self.fp
+    }
+
+    /// The level and plan of the one tile the lookup is summed from, when it
+    /// is (so that a batch can read the next lookups there).
+    pub(super) fn reads(&self) -> Option<(u32, Plan)> {
+        let whole = self.whole.as_ref()?;
+        matches!(whole.plan, Plan::One { .. }).then_some((self.fp.level, whole.plan))
     }
 
     /// The tiles whose row integrals the lookup would use (so that a batch
@@ -238,14 +245,19 @@ struct Whole {
     plan: Plan,
 }
 
-/// Rows or columns beyond which a quad is summed by slices (a quad that
-/// large is one larger than level 0 or sheared almost flat), which bound
-/// their work by supersampling.
-const MAX_WHOLE_SPAN: i64 = 1024;
+/// The quad at the level a box lookup reads (texels of that level): its
+/// corners, signed area and bounding texels.
+#[derive(Clone, Copy, Debug)]
+struct Shape {
+    corners: [[f64; 2]; 4],
+    area: f64,
+    rect: TexelRect,
+}
 
-impl Whole {
-    /// `None` when the row integrals are not used: the quad is too large.
-    fn new(fp: &Footprint, layout: &Pyramid, planner: &mut Planner) -> Option<Whole> {
+impl Shape {
+    /// `None` when the quad is too large for the row integrals.
+    #[inline(always)]
+    fn new(fp: &Footprint, layout: &Pyramid) -> Option<Shape> {
         let (c, a, b) = axes(fp, layout);
         let corners =
             [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)].map(|(s, r): (f64, f64)| {
@@ -271,13 +283,69 @@ impl Whole {
             x1: (ceil(max_x) as i64).max(x0 + 1),
             y1: (ceil(max_y) as i64).max(y0 + 1),
         };
-        let area = cross(a, b);
-        let plan = planner.plan(layout, fp.level, rect);
+        Some(Shape {
+            corners,
+            area: cross(a, b),
+            rect,
+        })
+    }
+}
+
+/// A box lookup as a batch reads it from a tile it holds: the quad at its
+/// level, summed from that tile's row integrals as [`Lookup::eval`] sums it
+/// when the quad is planned onto one tile (the same values).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct InTile {
+    level: u32,
+    shape: Shape,
+}
+
+impl InTile {
+    /// `None` when the quad is too large for the row integrals.
+    #[inline(always)]
+    pub(crate) fn new(fp: &Footprint, layout: &Pyramid) -> Option<InTile> {
+        let fp = own_level(fp, layout);
+        Some(InTile {
+            level: fp.level,
+            shape: Shape::new(&fp, layout)?,
+        })
+    }
+
+    /// The level and the texels the quad covers (the rectangle a plan is
+    /// made for).
+    #[inline(always)]
+    pub(crate) fn reads(&self) -> (u32, TexelRect) {
+        (self.level, self.shape.rect)
+    }
+
+    /// The mean over the quad from a tile's texels and row integrals, the
+    /// tile's first pixel at level texel `origin` (shifted as
+    /// [`Plan::One`] shifts it), when the quad was planned onto that tile.
+    #[inline(always)]
+    pub(crate) fn mean(&self, texels: &[u8], table: &RowIntegrals, origin: (i64, i64)) -> [f32; 4] {
+        let sum = sum_in(texels, table, origin, Extent::WHOLE, &self.shape.corners);
+        mean(sum, self.shape.area)
+    }
+}
+
+/// Rows or columns beyond which a quad is summed by slices (a quad that
+/// large is one larger than level 0 or sheared almost flat), which bound
+/// their work by supersampling.
+const MAX_WHOLE_SPAN: i64 = 1024;
+
+impl Whole {
+    /// `None` when the row integrals are not used: the quad is too large.
+    fn new(fp: &Footprint, layout: &Pyramid, planner: &mut Planner) -> Option<Whole> {
+        let Shape {
+            corners,
+            area,
+            rect,
+        } = Shape::new(fp, layout)?;
         Some(Whole {
             corners,
             area,
             rect,
-            plan,
+            plan: planner.plan(layout, fp.level, rect),
         })
     }
 
@@ -381,12 +449,25 @@ fn part<S: TileSource + ?Sized>(
     let texels = src.tile(level, x, y)?;
     let table = src.integrals(level, x, y)?;
     let (ox, oy) = layout.tile_origin(x, y);
-    let origin = [(ox - shift.0) as f64, (oy - shift.1) as f64];
+    Some(sum_in(texels, table, (ox - shift.0, oy - shift.1), extent, poly))
+}
+
+/// The sum over a polygon (level texels) from a tile's texels and row
+/// integrals, the tile's first pixel at level texel `origin`.
+#[inline(always)]
+fn sum_in(
+    texels: &[u8],
+    table: &RowIntegrals,
+    origin: (i64, i64),
+    extent: Extent,
+    poly: &[[f64; 2]],
+) -> [f64; 4] {
+    let origin = [origin.0 as f64, origin.1 as f64];
     let mut local = [[0.0; 2]; CLIPPED];
     for (l, p) in local.iter_mut().zip(poly) {
         *l = [p[0] - origin[0], p[1] - origin[1]];
     }
-    Some(table.boundary(texels, extent, &local[..poly.len().min(CLIPPED)]))
+    table.boundary(texels, extent, &local[..poly.len().min(CLIPPED)])
 }
 
 /// The pixels of tile `(x, y)` that hold texels of the level, on a clamped

@@ -17,7 +17,7 @@
 //! exact shorter axis spans 8 to 16 texels. None reads past the texture's
 //! deepest level.
 
-mod area;
+pub(crate) mod area;
 pub(crate) mod bilinear;
 mod coverage;
 pub(crate) mod gaussian;
@@ -236,7 +236,8 @@ impl Prepared {
                 let rect = layout.texels_read(level, rect).unwrap_or(rect);
                 [Some((level, source::plan(layout, level, rect))), None]
             }
-            Prepared::Box(_) | Prepared::Reference(_) => [None, None],
+            Prepared::Box(b) => [b.reads(), None],
+            Prepared::Reference(_) => [None, None],
         }
     }
 
