@@ -251,14 +251,10 @@ fn run_with(
             continue;
         }
         let (q, out) = (&quads[index], &mut out[index]);
-        let box_lane = match kind {
-            Some(hot::BOX) => lanes.boxes[index],
-            _ => None,
-        };
         let fp = if isotropic && lanes.common[index] {
             Some(Footprint::isotropic(lanes.center[index], lanes.lod[index]))
-        } else if box_lane.is_some() {
-            box_lane
+        } else if kind == Some(hot::BOX) && lanes.common[index] {
+            Some(lanes.boxes[index])
         } else {
             footprint::footprint_for(
                 q,
@@ -342,12 +338,14 @@ pub(crate) struct Lanes {
     /// Point, bilinear, trilinear: [`footprint::centers_and_lods`].
     pub center: Vec<[f64; 2]>,
     pub lod: Vec<f64>,
+    /// Whether a lookup's footprint is common (point, bilinear, trilinear
+    /// and box).
     pub common: Vec<bool>,
     /// Gaussian: each lookup's ellipse.
     pub ellipses: Ellipses,
-    /// Box: each lookup's footprint, when it is common
-    /// ([`footprint::area_footprint`]).
-    pub boxes: Vec<Option<Footprint>>,
+    /// Box: each lookup's footprint, which holds where `common` does
+    /// ([`footprint::area_footprint_lane`]).
+    pub boxes: Vec<Footprint>,
 }
 
 impl Lanes {
@@ -357,10 +355,14 @@ impl Lanes {
         if settings.filter == Filter::Box {
             let cap = footprint::anisotropy_cap(settings.max_anisotropy);
             let (level0, max_level) = (texture.level0, layout.max_level());
-            self.boxes.clear();
-            self.boxes.extend(quads.iter().map(|q| {
-                footprint::area_footprint(q, level0, max_level, cap, settings.width)
-            }));
+            let n = quads.len();
+            self.boxes.resize(n, Footprint::isotropic([0.0; 2], 0.0));
+            self.common.resize(n, false);
+            let lanes = self.boxes.iter_mut().zip(self.common.iter_mut());
+            for (q, (fp, common)) in quads.iter().zip(lanes) {
+                (*fp, *common) =
+                    footprint::area_footprint_lane(q, level0, max_level, cap, settings.width);
+            }
             return;
         }
         if settings.filter == Filter::Gaussian {

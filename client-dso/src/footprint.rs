@@ -169,7 +169,10 @@ fn level_and_probes_from(
 /// and at least a texel. `max_anisotropy` is an [`anisotropy_cap`].
 #[inline(always)]
 fn probes(major: f64, minor: f64, level: u32, max_anisotropy: f64) -> u32 {
-    let spacing = minor.max(1.0 / (1u64 << level) as f64);
+    // 2^−level from its bits (levels are below 1023): no conversion from an
+    // integer, which has no vector instruction.
+    let texel = f64::from_bits(u64::from(1023 - level.min(1022)) << 52);
+    let spacing = minor.max(texel);
     // The cap is in [1, 64]: its ceiling without a libm call.
     let whole_cap = max_anisotropy as u32 as f64;
     let cap_ceil = if whole_cap < max_anisotropy {
@@ -506,7 +509,7 @@ pub(crate) fn area_lane(
 /// [`area_lane`]), from the same arithmetic: the same footprint; `None` for
 /// any other quad (whose footprint is left for [`footprint_for`]).
 /// `max_anisotropy` is an [`anisotropy_cap`].
-#[inline(always)]
+#[cfg(test)]
 pub(crate) fn area_footprint(
     quad: &Quad,
     level0_texels: (f64, f64),
@@ -514,11 +517,23 @@ pub(crate) fn area_footprint(
     max_anisotropy: f64,
     width: f64,
 ) -> Option<Footprint> {
+    let (fp, common) = area_footprint_lane(quad, level0_texels, max_level, max_anisotropy, width);
+    common.then_some(fp)
+}
+
+/// [`area_footprint`] without a branch, so that a batch's lookups are
+/// computed side by side: the footprint (of no meaning when not common) and
+/// whether the quad is common.
+#[inline(always)]
+pub(crate) fn area_footprint_lane(
+    quad: &Quad,
+    level0_texels: (f64, f64),
+    max_level: u32,
+    max_anisotropy: f64,
+    width: f64,
+) -> (Footprint, bool) {
     let (center, major, minor, level, common) =
         area_lane(quad, level0_texels, max_level, max_anisotropy, width);
-    if !common {
-        return None;
-    }
     // The axes in texels of level 0, as `level_and_probes_from` takes them.
     let (w, h) = level0_texels;
     let at = [major[0] * w, major[1] * h];
@@ -526,7 +541,7 @@ pub(crate) fn area_footprint(
     let (la, lb) = (squared(at), squared(bt));
     let length = la.sqrt();
     let extent = (cross(at, bt).abs() / length).max(length / max_anisotropy);
-    Some(Footprint {
+    let fp = Footprint {
         center,
         major,
         minor,
@@ -534,7 +549,8 @@ pub(crate) fn area_footprint(
         probes: probes(length, extent, level, max_anisotropy),
         lod: lod_of_squared(la.max(lb), max_level as f64),
         max_anisotropy,
-    })
+    };
+    (fp, common)
 }
 
 /// A quad's centre and axes after the width multiplier and [`bounded`], in

@@ -336,7 +336,9 @@ fn run_in<const KIND: u8>(
         Step::Elsewhere => Some(done),
     };
     if KIND == BOX {
-        for (done, (fp, out)) in lanes.boxes[from..].iter().zip(out.iter_mut()).enumerate() {
+        let lanes = lanes.boxes[from..].iter().zip(&lanes.common[from..]);
+        for (done, ((fp, &common), out)) in lanes.zip(out.iter_mut()).enumerate() {
+            let fp = common.then_some(fp);
             let step = box_filter(hot, planned, texture, settings, fp);
             if let Some(done) = record(done, step, out) {
                 return (done, nonfinite);
@@ -759,10 +761,10 @@ fn box_filter(
     planned: &Planned<'_>,
     texture: &Texture,
     settings: &Settings,
-    fp: &Option<Footprint>,
+    fp: Option<&Footprint>,
 ) -> Step {
     let layout = &texture.pyramid;
-    let Some(quad) = fp.as_ref().and_then(|fp| area::InTile::new(fp, layout)) else {
+    let Some(quad) = fp.and_then(|fp| area::InTile::new(fp, layout)) else {
         return Step::Elsewhere;
     };
     let (level, rect) = quad.reads();
