@@ -118,6 +118,7 @@ impl Lookup {
 }
 
 /// The footprint at the level the box reads (never past the deepest).
+#[inline(always)]
 pub(super) fn own_level(fp: &Footprint, layout: &Pyramid) -> Footprint {
     // Slices cover about 4 texels each at the footprint's level.
     let mut extra = 0;
@@ -176,6 +177,7 @@ impl Slice {
 
 /// The quad's parallelogram at the footprint's level, in its texel
 /// coordinates: centre and the two full axes, widened to [`MIN_WIDTH`].
+#[inline(always)]
 fn axes(fp: &Footprint, layout: &Pyramid) -> ([f64; 2], [f64; 2], [f64; 2]) {
     let c = texels(layout, fp.level, fp.center);
     let mut a = texels(layout, fp.level, fp.major);
@@ -685,6 +687,7 @@ pub(super) fn by_slices<S: TileSource + ?Sized>(
 }
 
 /// `sum / total`, bounded: 0 for a total that is not finite or is zero.
+#[inline(always)]
 fn mean(sum: [f64; 4], total: f64) -> [f32; 4] {
     if !total.is_finite() || total == 0.0 {
         return [0.0; 4];
