@@ -198,7 +198,9 @@ fn run_with(
             let mut planned: hot::Planned<'_> = [None; hot::SLOTS];
             if kind == hot::BOX {
                 for (p, (h, plan)) in planned.iter_mut().zip(hot.iter().zip(plans)) {
-                    *p = h.zip(plan).and_then(|(h, plan)| Some((plan, tiles.integrals_of(h)?)));
+                    *p = h
+                        .zip(plan)
+                        .and_then(|(h, plan)| Some((plan, tiles.integrals_of(h)?)));
                 }
             }
             let run = match kind {
@@ -208,8 +210,7 @@ fn run_with(
                 hot::GAUSSIAN => hot::run::<{ hot::GAUSSIAN }>,
                 _ => hot::run::<{ hot::BOX }>,
             };
-            let (done, skipped) =
-                run(&held, &planned, texture, settings, quads, out, lanes, index);
+            let (done, skipped) = run(&held, &planned, texture, settings, quads, out, lanes, index);
             index += done;
             nonfinite += skipped;
             if index == quads.len() {

@@ -9,8 +9,8 @@
 use super::Lanes;
 use crate::client::Texture;
 use crate::colour::{self, DECODE, Output, decode};
-use crate::filter::round::{self, floor};
 use crate::filter::integral::RowIntegrals;
+use crate::filter::round::{self, floor};
 use crate::filter::{self, Settings, area, bilinear, gaussian};
 use crate::footprint::{self, Footprint, Quad};
 use crate::source::{self, Plan};

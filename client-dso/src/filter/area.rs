@@ -451,7 +451,13 @@ fn part<S: TileSource + ?Sized>(
     let texels = src.tile(level, x, y)?;
     let table = src.integrals(level, x, y)?;
     let (ox, oy) = layout.tile_origin(x, y);
-    Some(sum_in(texels, table, (ox - shift.0, oy - shift.1), extent, poly))
+    Some(sum_in(
+        texels,
+        table,
+        (ox - shift.0, oy - shift.1),
+        extent,
+        poly,
+    ))
 }
 
 /// The sum over a polygon (level texels) from a tile's texels and row
