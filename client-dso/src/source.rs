@@ -400,6 +400,18 @@ pub(crate) mod tests {
         [b[0].min(a), b[1].min(a), b[2].min(a), a]
     }
 
+    /// [`hashed_texel`] made opaque, but for about one texel in 128, as a
+    /// map's texels are: the paths for opaque texels run (a block of 8
+    /// bilinear lookups reads 32 texels, all opaque in 4 blocks of 5), and
+    /// beside them the ones for translucent texels.
+    pub fn mostly_opaque_texel(level: u32, i: u64, j: u64) -> [u8; 4] {
+        let t = hashed_texel(level, i, j);
+        match t[3] & 0xfe {
+            0 => t,
+            _ => [t[0], t[1], t[2], 255],
+        }
+    }
+
     const WRAPS: [WrapMode; 3] = [WrapMode::Periodic, WrapMode::Clamp, WrapMode::Black];
 
     proptest! {

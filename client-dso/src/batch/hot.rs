@@ -428,47 +428,88 @@ fn isotropic_block<const KIND: u8>(
         );
     }
     if KIND == BILINEAR {
-        return blend_block(
+        let finished = blend_block(
             hot,
             level,
             center,
             #[inline(always)]
-            |k, value| out[k] = finish(value, output),
+            |blended| blended.finish(output, out),
         );
+        return finished.is_some();
     }
-    let mut coarse = [[0.0f32; 4]; BLOCK];
-    let kept = blend_block(
+    // The finer level's weights, as `footprint::level_pair` gives them.
+    let weight: [f32; BLOCK] = std::array::from_fn(|k| (lod[k] - low) as f32);
+    let fine = weight.iter().any(|&w| w > 0.0);
+    let finished = blend_block(
         hot,
         level,
         center,
         #[inline(always)]
-        |k, value| coarse[k] = value,
-    );
-    if !kept {
-        return false;
-    }
-    // The finer level's weights, as `footprint::level_pair` gives them.
-    let weight: [f32; BLOCK] = std::array::from_fn(|k| (lod[k] - low) as f32);
-    if weight.iter().all(|&w| w <= 0.0) {
-        for (out, value) in out.iter_mut().zip(coarse) {
-            *out = finish(value, output);
-        }
-        return true;
-    }
-    blend_block(
-        hot,
-        level + 1,
-        center,
-        #[inline(always)]
-        |k, fine| {
-            let value = if weight[k] > 0.0 {
-                filter::mix(coarse[k], fine, weight[k])
-            } else {
-                coarse[k]
-            };
-            out[k] = finish(value, output);
+        |coarse| {
+            if !fine {
+                coarse.finish(output, out);
+                return Some(());
+            }
+            blend_block(
+                hot,
+                level + 1,
+                center,
+                #[inline(always)]
+                |fine| trilinear_finish(coarse, fine, &weight, output, out),
+            )
         },
-    )
+    );
+    finished.flatten().is_some()
+}
+
+/// [`filter::mix`] of the coarser and finer level's values by `weight` (the
+/// coarser alone where it is not positive), finished for `output` into
+/// `out`.
+#[inline(always)]
+fn trilinear_finish(
+    coarse: &Blended<'_, '_, '_>,
+    fine: &Blended<'_, '_, '_>,
+    weight: &[f32; BLOCK],
+    output: Output,
+    out: &mut [[f32; 4]; BLOCK],
+) {
+    if output == Output::Linear && coarse.opaque() && fine.opaque() {
+        // Channel by channel (alpha is 1 at both levels).
+        let mut rgb = [[0.0f32; BLOCK]; 3];
+        for (c, rgb) in rgb.iter_mut().enumerate() {
+            let (a, b) = (&coarse.rgb[c], &fine.rgb[c]);
+            for k in 0..BLOCK {
+                rgb[k] = match weight[k] > 0.0 {
+                    true => bilinear::lerp(a[k], b[k], weight[k]),
+                    false => a[k],
+                };
+            }
+        }
+        return finish_opaque(&rgb, out);
+    }
+    for (k, out) in out.iter_mut().enumerate() {
+        let value = match weight[k] > 0.0 {
+            true => filter::mix(coarse.value(k), fine.value(k), weight[k]),
+            false => coarse.value(k),
+        };
+        *out = finish(value, output);
+    }
+}
+
+/// [`finish`] for linear output of [`BLOCK`] opaque values given channel by
+/// channel: alpha 1 and each colour channel bounded by it, as
+/// [`finish_linear`] does, side by side.
+#[inline(always)]
+fn finish_opaque(rgb: &[[f32; BLOCK]; 3], out: &mut [[f32; 4]; BLOCK]) {
+    let mut c = [[0.0f32; BLOCK]; 3];
+    for (c, rgb) in c.iter_mut().zip(rgb) {
+        for (c, &x) in c.iter_mut().zip(rgb) {
+            *c = colour::bound(x, 1.0);
+        }
+    }
+    for (k, out) in out.iter_mut().enumerate() {
+        *out = [c[0][k], c[1][k], c[2][k], 1.0];
+    }
 }
 
 /// Where [`BLOCK`] lookups read `n x n` texels (`n` 1 or 2) from
@@ -568,18 +609,57 @@ fn point_block(
     true
 }
 
-/// [`read_bilinear`] of [`BLOCK`] centres at `level`: the same operations in
-/// the same order as it and [`bilinear::blend`], so the same values, handed
-/// to `emit(lane, value)`; whether it did (not when a lane's texels are in
-/// neither hot tile: then `emit` is not called).
+/// [`read_bilinear`] of [`BLOCK`] centres at one level, channel by channel.
+struct Blended<'l, 'h, 'a> {
+    /// The colour channels by lane, of the lanes whose four texels are
+    /// opaque.
+    rgb: [[f32; BLOCK]; 3],
+    /// Per lane, the texels' alphas ANDed: 255 where they are opaque.
+    alpha: [u8; BLOCK],
+    located: &'l Located<'h, 'a>,
+}
+
+impl Blended<'_, '_, '_> {
+    /// Whether every lane's texels are opaque.
+    #[inline(always)]
+    fn opaque(&self) -> bool {
+        self.alpha.iter().fold(255, |all, &a| all & a) == 255
+    }
+
+    /// Lane `k`'s value, as [`read_bilinear`] gives it.
+    #[inline(always)]
+    fn value(&self, k: usize) -> [f32; 4] {
+        let l = self.located;
+        match self.alpha[k] {
+            255 => [self.rgb[0][k], self.rgb[1][k], self.rgb[2][k], 1.0],
+            _ => translucent(l.tiles[k], l.at[k], l.fx[k], l.fy[k]),
+        }
+    }
+
+    /// The lanes' values finished for `output` into `out`.
+    #[inline(always)]
+    fn finish(&self, output: Output, out: &mut [[f32; 4]; BLOCK]) {
+        if output == Output::Linear && self.opaque() {
+            return finish_opaque(&self.rgb, out);
+        }
+        for (k, out) in out.iter_mut().enumerate() {
+            *out = finish(self.value(k), output);
+        }
+    }
+}
+
+/// [`read_bilinear`] of [`BLOCK`] centres at `level`, handed to `then`: the
+/// same operations in the same order as it and [`bilinear::blend`], so the
+/// same values; `None` when a lane's texels are in neither hot tile (then
+/// `then` is not called).
 #[inline(always)]
-fn blend_block(
-    hot: &Held<'_>,
+fn blend_block<'h, 'a, R>(
+    hot: &'h Held<'a>,
     level: u32,
     center: &[[f64; 2]; BLOCK],
-    mut emit: impl FnMut(usize, [f32; 4]),
-) -> bool {
-    let read = locate_block(
+    then: impl FnOnce(&Blended<'_, 'h, 'a>) -> R,
+) -> Option<R> {
+    locate_block(
         hot,
         level,
         center,
@@ -589,18 +669,19 @@ fn blend_block(
             // Decoded colour channels by channel, corner and lane; alpha ANDed
             // over the corners.
             let mut decoded = [[[0.0f32; BLOCK]; 4]; 3];
-            let mut opaque = [0u8; BLOCK];
+            let mut alpha = [0u8; BLOCK];
             for k in 0..BLOCK {
                 let (t, at, row) = (l.tiles[k], l.at[k], l.tiles[k].side * 4);
-                let top = t.texels.get(at..at + 8)?;
-                let bottom = t.texels.get(at + row..at + row + 8)?;
+                // Both rows in one slice: one bounds check.
+                let rows = t.texels.get(at..at + row + 8)?;
+                let (top, bottom) = (rows.first_chunk::<8>()?, rows.last_chunk::<8>()?);
                 let corners = [&top[..4], &top[4..], &bottom[..4], &bottom[4..]];
                 for (n, p) in corners.iter().enumerate() {
                     for c in 0..3 {
                         decoded[c][n][k] = DECODE[p[c] as usize];
                     }
                 }
-                opaque[k] = top[3] & top[7] & bottom[3] & bottom[7];
+                alpha[k] = top[3] & top[7] & bottom[3] & bottom[7];
             }
             let lerp = bilinear::lerp;
             let (fx, fy) = (&l.fx, &l.fy);
@@ -614,18 +695,13 @@ fn blend_block(
                     );
                 }
             }
-            for k in 0..BLOCK {
-                let value = if opaque[k] == 255 {
-                    [rgb[0][k], rgb[1][k], rgb[2][k], 1.0]
-                } else {
-                    translucent(l.tiles[k], l.at[k], fx[k], fy[k])
-                };
-                emit(k, value);
-            }
-            Some(())
+            Some(then(&Blended {
+                rgb,
+                alpha,
+                located: l,
+            }))
         },
-    );
-    read.is_some()
+    )
 }
 
 /// [`bilinear::blend`] of the 2 x 2 texels from byte `at` of `t`, which
@@ -858,7 +934,7 @@ mod tests {
     use crate::filter::tests::{parallelogram, world};
     use crate::filter::{Filter, Scratch};
     use crate::source::TileSource;
-    use crate::source::tests::{Synthetic, hashed_texel};
+    use crate::source::tests::{Synthetic, hashed_texel, mostly_opaque_texel};
     use proptest::prelude::*;
     use std::sync::Arc;
     use vtex_proto::tiling::{Layout, TileKey, WrapMode};
@@ -915,9 +991,19 @@ mod tests {
         settings: &Settings,
         quads: &[Quad],
     ) -> Result<(), TestCaseError> {
+        same_as_alone_over(layout, settings, quads, hashed_texel)
+    }
+
+    /// [`same_as_alone`] over a texture of `texel`.
+    fn same_as_alone_over(
+        layout: Layout,
+        settings: &Settings,
+        quads: &[Quad],
+        texel: fn(u32, u64, u64) -> [u8; 4],
+    ) -> Result<(), TestCaseError> {
         // With the tiles' row integrals, as the L1 has them (a box is summed
         // from them where a source has them).
-        let source = Synthetic::integrated(layout, hashed_texel);
+        let source = Synthetic::integrated(layout, texel);
         let filter = settings.filter;
         let texture = Texture::new(3, "t", layout);
         let cache = TileCache::new(1 << 30);
@@ -1184,7 +1270,7 @@ mod tests {
             holes in prop::collection::vec(0usize..400, 0..3), scatter in prop::bool::ANY,
             width in prop::sample::select(vec![1.0, 0.5, 3.0, -1.0, f64::NAN]),
             anisotropy in prop::sample::select(vec![32.0, 1.0, 4.5, 64.0]),
-            baseline in prop::bool::ANY,
+            baseline in prop::bool::ANY, opaque in prop::bool::ANY,
         ) {
             let layout = world([WRAPS[wu], WRAPS[wv]]);
             let filter = [Filter::Point, Filter::Bilinear, Filter::Trilinear, Filter::Gaussian, Filter::Box][f];
@@ -1206,7 +1292,8 @@ mod tests {
             settings.max_anisotropy = anisotropy;
             // The vector loops as built, too (a CPU without AVX2).
             crate::wide::BASELINE.set(baseline);
-            let same = same_as_alone(layout, &settings, &quads);
+            let texel = if opaque { mostly_opaque_texel } else { hashed_texel };
+            let same = same_as_alone_over(layout, &settings, &quads, texel);
             crate::wide::BASELINE.set(false);
             same?;
         }
@@ -1218,14 +1305,15 @@ mod tests {
             log_u in -12.0f64..6.0, negative in prop::bool::ANY, v in -2.0f64..3.0,
             log_size in -14.0f64..1.0, angle in 0.0f64..std::f64::consts::TAU,
             log_stretch in 0.0f64..6.0, f in 0usize..5, wu in 0usize..3, wv in 0usize..3,
-            baseline in prop::bool::ANY,
+            baseline in prop::bool::ANY, opaque in prop::bool::ANY,
         ) {
             let layout = world([WRAPS[wu], WRAPS[wv]]);
             let filter = [Filter::Point, Filter::Bilinear, Filter::Trilinear, Filter::Gaussian, Filter::Box][f];
             let u = if negative { -1.0 } else { 1.0 } * 10f64.powf(log_u);
             let quads = grid([u, v], 10f64.powf(log_size), angle, log_stretch.exp2(), 8, &[0.0]);
             crate::wide::BASELINE.set(baseline);
-            let same = same_as_alone(layout, &Settings::new(filter), &quads);
+            let texel = if opaque { mostly_opaque_texel } else { hashed_texel };
+            let same = same_as_alone_over(layout, &Settings::new(filter), &quads, texel);
             crate::wide::BASELINE.set(false);
             same?;
         }
