@@ -501,15 +501,7 @@ fn trilinear_finish(
 /// [`finish_linear`] does, side by side.
 #[inline(always)]
 fn finish_opaque(rgb: &[[f32; BLOCK]; 3], out: &mut [[f32; 4]; BLOCK]) {
-    let mut c = [[0.0f32; BLOCK]; 3];
-    for (c, rgb) in c.iter_mut().zip(rgb) {
-        for (c, &x) in c.iter_mut().zip(rgb) {
-            *c = colour::bound(x, 1.0);
-        }
-    }
-    for (k, out) in out.iter_mut().enumerate() {
-        *out = [c[0][k], c[1][k], c[2][k], 1.0];
-    }
+    crate::wide::opaque_rgba(rgb, out);
 }
 
 /// Where [`BLOCK`] lookups read `n x n` texels (`n` 1 or 2) from
@@ -616,6 +608,8 @@ struct Blended<'l, 'h, 'a> {
     rgb: [[f32; BLOCK]; 3],
     /// Per lane, the texels' alphas ANDed: 255 where they are opaque.
     alpha: [u8; BLOCK],
+    /// Every lane's alphas ANDed.
+    every: u8,
     located: &'l Located<'h, 'a>,
 }
 
@@ -623,7 +617,7 @@ impl Blended<'_, '_, '_> {
     /// Whether every lane's texels are opaque.
     #[inline(always)]
     fn opaque(&self) -> bool {
-        self.alpha.iter().fold(255, |all, &a| all & a) == 255
+        self.every == 255
     }
 
     /// Lane `k`'s value, as [`read_bilinear`] gives it.
@@ -669,7 +663,7 @@ fn blend_block<'h, 'a, R>(
             // Decoded colour channels by channel, corner and lane; alpha ANDed
             // over the corners.
             let mut decoded = [[[0.0f32; BLOCK]; 4]; 3];
-            let mut alpha = [0u8; BLOCK];
+            let (mut alpha, mut every) = ([0u8; BLOCK], 255u8);
             for k in 0..BLOCK {
                 let (t, at, row) = (l.tiles[k], l.at[k], l.tiles[k].side * 4);
                 // Both rows in one slice: one bounds check.
@@ -682,6 +676,7 @@ fn blend_block<'h, 'a, R>(
                     }
                 }
                 alpha[k] = top[3] & top[7] & bottom[3] & bottom[7];
+                every &= alpha[k];
             }
             let lerp = bilinear::lerp;
             let (fx, fy) = (&l.fx, &l.fy);
@@ -698,6 +693,7 @@ fn blend_block<'h, 'a, R>(
             Some(then(&Blended {
                 rgb,
                 alpha,
+                every,
                 located: l,
             }))
         },
