@@ -419,13 +419,7 @@ fn isotropic_block<const KIND: u8>(
         return false;
     }
     if KIND == POINT {
-        return point_block(
-            hot,
-            level,
-            center,
-            #[inline(always)]
-            |k, value| out[k] = finish(value, output),
-        );
+        return point_block(hot, level, center, output, out);
     }
     if KIND == BILINEAR {
         let finished = blend_block(
@@ -567,15 +561,16 @@ fn locate_block<'h, 'a, R>(
     read(&Located { tiles, at, fx, fy })
 }
 
-/// [`read_point`] of [`BLOCK`] centres at `level`, handed to
-/// `emit(lane, value)`; whether it did (not when a lane's texel is in
-/// neither hot tile: then `emit` is not called).
+/// [`read_point`] of [`BLOCK`] centres at `level`, finished for `output`
+/// into `out`; whether it did (not when a lane's texel is in neither hot
+/// tile: then `out` is left alone).
 #[inline(always)]
 fn point_block(
     hot: &Held<'_>,
     level: u32,
     center: &[[f64; 2]; BLOCK],
-    mut emit: impl FnMut(usize, [f32; 4]),
+    output: Output,
+    out: &mut [[f32; 4]; BLOCK],
 ) -> bool {
     let texels = locate_block(
         hot,
@@ -595,8 +590,20 @@ fn point_block(
     let Some(texels) = texels else {
         return false;
     };
-    for (k, p) in texels.into_iter().enumerate() {
-        emit(k, decode(p));
+    let every = texels.iter().fold(255, |all, p| all & p[3]);
+    if output == Output::Linear && every == 255 {
+        // `decode` of opaque texels, channel by channel.
+        let mut rgb = [[0.0f32; BLOCK]; 3];
+        for (k, p) in texels.iter().enumerate() {
+            for c in 0..3 {
+                rgb[c][k] = DECODE[p[c] as usize];
+            }
+        }
+        finish_opaque(&rgb, out);
+        return true;
+    }
+    for (out, p) in out.iter_mut().zip(texels) {
+        *out = finish(decode(p), output);
     }
     true
 }
