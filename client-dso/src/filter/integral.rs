@@ -127,13 +127,8 @@ impl RowIntegrals {
     /// its instructions moving them to memory and back.)
     #[inline(always)]
     fn edge_inside(&self, texels: &[u8], p: [f64; 2], q: [f64; 2], sum: &mut [f64; 4]) {
-        if p[1] == q[1] {
+        let Some((lo, hi, sign)) = upwards(p, q) else {
             return;
-        }
-        let (lo, hi, sign) = if p[1] < q[1] {
-            (p, q, 1.0)
-        } else {
-            (q, p, -1.0)
         };
         let side = self.side;
         let side_f64 = side as f64;
@@ -232,13 +227,8 @@ impl RowIntegrals {
         q: [f64; 2],
         sum: &mut [f64; 4],
     ) {
-        if p[1] == q[1] {
+        let Some((lo, hi, sign)) = upwards(p, q) else {
             return;
-        }
-        let (lo, hi, sign) = if p[1] < q[1] {
-            (p, q, 1.0)
-        } else {
-            (q, p, -1.0)
         };
         let dxdy = (hi[0] - lo[0]) / (hi[1] - lo[1]);
         let [first_row, last_row] = extent.rows;
@@ -365,6 +355,20 @@ fn at(corners: &[[f64; 4]], pixels: &[u8], i: usize) -> ([f64; 4], [f64; 4], [f6
         None => [0.0; 4],
     };
     (corners[i], corners[i + 1], t)
+}
+
+/// Edge `p → q` from its lower end to its upper, and the sign its part of
+/// the boundary sum takes going so; `None` for a level edge, which crosses
+/// no row and adds nothing.
+#[inline(always)]
+fn upwards(p: [f64; 2], q: [f64; 2]) -> Option<([f64; 2], [f64; 2], f64)> {
+    if p[1] == q[1] {
+        None
+    } else if p[1] < q[1] {
+        Some((p, q, 1.0))
+    } else {
+        Some((q, p, -1.0))
+    }
 }
 
 #[cfg(test)]
