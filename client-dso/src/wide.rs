@@ -42,7 +42,9 @@ fn v3() -> Option<pulp::x86::V3> {
 
 /// `out[k] = [bound(c[0][k]), bound(c[1][k]), bound(c[2][k]), 1]`, with
 /// `bound` [`colour::bound`](crate::colour::bound)`(x, 1)`: eight opaque
-/// lanes' colour channels, given channel by channel, as eight RGBA values.
+/// lanes' colour channels, given channel by channel, as eight RGBA values
+/// finished for linear output (what `colour::finish` gives a value whose
+/// alpha is 1).
 /// (Of the loop, the compiler makes scalar stores and shuffles it pulls
 /// apart again; with AVX2 it is 2 instructions a channel for the bounds, 12
 /// shuffles and 4 stores.) Inside [`vectorized`]; the loop is the reference.

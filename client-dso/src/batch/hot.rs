@@ -14,6 +14,7 @@ use crate::filter::round::{self, floor};
 use crate::filter::{self, Settings, area, bilinear, gaussian};
 use crate::footprint::{self, Footprint, Quad};
 use crate::source::{self, Plan};
+use crate::wide::opaque_rgba;
 use vtex_proto::tiling::{Layout, TexelRect, WrapMode};
 
 pub(super) const POINT: u8 = 0;
@@ -433,14 +434,14 @@ fn isotropic_block<const KIND: u8>(
     }
     // The finer level's weights, as `footprint::level_pair` gives them.
     let weight: [f32; BLOCK] = std::array::from_fn(|k| (lod[k] - low) as f32);
-    let fine = weight.iter().any(|&w| w > 0.0);
+    let reads_finer = weight.iter().any(|&w| w > 0.0);
     let finished = blend_block(
         hot,
         level,
         center,
         #[inline(always)]
         |coarse| {
-            if !fine {
+            if !reads_finer {
                 coarse.finish(output, out);
                 return Some(());
             }
@@ -479,7 +480,7 @@ fn trilinear_finish(
                 };
             }
         }
-        return finish_opaque(&rgb, out);
+        return opaque_rgba(&rgb, out);
     }
     for (k, out) in out.iter_mut().enumerate() {
         let value = match weight[k] > 0.0 {
@@ -488,14 +489,6 @@ fn trilinear_finish(
         };
         *out = finish(value, output);
     }
-}
-
-/// [`finish`] for linear output of [`BLOCK`] opaque values given channel by
-/// channel: alpha 1 and each colour channel bounded by it, as
-/// [`finish_linear`] does, side by side.
-#[inline(always)]
-fn finish_opaque(rgb: &[[f32; BLOCK]; 3], out: &mut [[f32; 4]; BLOCK]) {
-    crate::wide::opaque_rgba(rgb, out);
 }
 
 /// Where [`BLOCK`] lookups read `n x n` texels (`n` 1 or 2) from
@@ -599,7 +592,7 @@ fn point_block(
                 rgb[c][k] = DECODE[p[c] as usize];
             }
         }
-        finish_opaque(&rgb, out);
+        opaque_rgba(&rgb, out);
         return true;
     }
     for (out, p) in out.iter_mut().zip(texels) {
@@ -641,7 +634,7 @@ impl Blended<'_, '_, '_> {
     #[inline(always)]
     fn finish(&self, output: Output, out: &mut [[f32; 4]; BLOCK]) {
         if output == Output::Linear && self.opaque() {
-            return finish_opaque(&self.rgb, out);
+            return opaque_rgba(&self.rgb, out);
         }
         for (k, out) in out.iter_mut().enumerate() {
             *out = finish(self.value(k), output);
