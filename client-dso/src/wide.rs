@@ -123,7 +123,7 @@ mod tests {
             vectorized(|| opaque_rgba(&c, &mut got));
             BASELINE.set(false);
             prop_assert_eq!(got.map(|v| v.map(f32::to_bits)), want.map(|v| v.map(f32::to_bits)));
-    }
+        }
     }
 
     /// The wide build is the one taken where the CPU has its instructions
