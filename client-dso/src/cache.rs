@@ -45,8 +45,8 @@ impl Tile {
         self.integrals.get()
     }
 
-    /// Memory the tile holds: texels, and row integrals once made (8 times
-    /// the texels: a box lookup's cost is then per row, not per texel).
+    /// Memory the tile holds: texels, and row integrals once made (16
+    /// times the texels: a box lookup's cost is then per row, not per texel).
     fn bytes(&self) -> usize {
         self.texels.len()
             + std::mem::size_of::<Tile>()

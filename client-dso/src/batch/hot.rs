@@ -847,10 +847,7 @@ fn box_filter(
     }) else {
         return Step::Elsewhere;
     };
-    Step::Value(finish(
-        quad.mean(t.texels, table, (t.ox, t.oy)),
-        settings.output,
-    ))
+    Step::Value(finish(quad.mean(table, (t.ox, t.oy)), settings.output))
 }
 
 /// A gaussian lookup whose texels cross a clamped or black edge of their

@@ -324,8 +324,8 @@ impl InTile {
     /// tile's first pixel at level texel `origin` (shifted as
     /// [`Plan::One`] shifts it), when the quad was planned onto that tile.
     #[inline(always)]
-    pub(crate) fn mean(&self, texels: &[u8], table: &RowIntegrals, origin: (i64, i64)) -> [f32; 4] {
-        let sum = sum_in(texels, table, origin, Extent::WHOLE, &self.shape.corners);
+    pub(crate) fn mean(&self, table: &RowIntegrals, origin: (i64, i64)) -> [f32; 4] {
+        let sum = sum_in(table, origin, Extent::WHOLE, &self.shape.corners);
         mean(sum, self.shape.area)
     }
 }
@@ -448,34 +448,21 @@ fn part<S: TileSource + ?Sized>(
     extent: Extent,
     poly: &[[f64; 2]],
 ) -> Option<[f64; 4]> {
-    let texels = src.tile(level, x, y)?;
     let table = src.integrals(level, x, y)?;
     let (ox, oy) = layout.tile_origin(x, y);
-    Some(sum_in(
-        texels,
-        table,
-        (ox - shift.0, oy - shift.1),
-        extent,
-        poly,
-    ))
+    Some(sum_in(table, (ox - shift.0, oy - shift.1), extent, poly))
 }
 
 /// The sum over a polygon (level texels) from a tile's texels and row
 /// integrals, the tile's first pixel at level texel `origin`.
 #[inline(always)]
-fn sum_in(
-    texels: &[u8],
-    table: &RowIntegrals,
-    origin: (i64, i64),
-    extent: Extent,
-    poly: &[[f64; 2]],
-) -> [f64; 4] {
+fn sum_in(table: &RowIntegrals, origin: (i64, i64), extent: Extent, poly: &[[f64; 2]]) -> [f64; 4] {
     let origin = [origin.0 as f64, origin.1 as f64];
     let mut local = [[0.0; 2]; CLIPPED];
     for (l, p) in local.iter_mut().zip(poly) {
         *l = [p[0] - origin[0], p[1] - origin[1]];
     }
-    table.boundary(texels, extent, &local[..poly.len().min(CLIPPED)])
+    table.boundary(extent, &local[..poly.len().min(CLIPPED)])
 }
 
 /// The pixels of tile `(x, y)` that hold texels of the level, on a clamped

@@ -5,15 +5,18 @@
 //! boundary integral `∮ F dy`, where `F(x, y)` is `f` integrated along its
 //! row from the row's start. Texels are constant squares, so along a row `F`
 //! is piecewise linear and its integral `G` piecewise quadratic: a table of
-//! `G` at the texel corners of every row gives the integral of `F` over any
-//! stretch of a row at once, and each edge of the polygon costs one step per
-//! row it crosses. The sums are exactly those of weighing each texel by the
-//! area of it the polygon covers (see `coverage`, the reference the tests
-//! hold this to), up to rounding.
+//! `F` and `G` at the texel corners of every row gives the integral of `F`
+//! over any stretch of a row at once (and its mean over a stretch within
+//! one texel, the common step of a steep edge, from `F` alone), and each
+//! edge of the polygon costs one step per row it crosses. The sums are
+//! exactly those of weighing each texel by the area of it the polygon covers
+//! (see `coverage`, the reference the tests hold this to), up to rounding.
 //!
 //! The table is in `f64`: `G` grows with the square of the row's length (to
 //! about 35,000 across a tile), and differences of nearby values of it are
-//! what the sums are made of.
+//! what the sums are made of. It holds 16 times the tile's bytes (two
+//! values of 4 channels of 8 bytes per texel); `F` saves a steep edge's
+//! step reading and decoding the texel, and costs half of that.
 
 use super::round::floor;
 use crate::colour::decode;
@@ -48,56 +51,65 @@ impl Extent {
     }
 }
 
-/// `G` of every pixel row of one tile, at the `side + 1` texel corners of
-/// the row, per channel (premultiplied linear RGBA).
+/// `F` and `G` of every pixel row of one tile, at the `side + 1` texel
+/// corners of the row, per channel (premultiplied linear RGBA).
 #[derive(Debug)]
 pub struct RowIntegrals {
     side: usize,
-    corners: Box<[[f64; 4]]>,
+    /// `F` at the corners: the row's texels summed from its start.
+    sums: Box<[[f64; 4]]>,
+    /// `G` at the corners.
+    integrals: Box<[[f64; 4]]>,
 }
 
 impl RowIntegrals {
     /// The table of a tile's `side × side` RGBA8 pixels (texels decoded to
     /// linear light, as the filters read them).
     pub fn new(texels: &[u8], side: usize) -> RowIntegrals {
-        let mut corners = Vec::with_capacity((side + 1) * side);
+        let corners = (side + 1) * side;
+        let (mut sums, mut integrals) = (Vec::with_capacity(corners), Vec::with_capacity(corners));
         // (`max`: a zero side has no rows, and `chunks_exact` no zero chunks.)
         for row in texels.chunks_exact(side.max(1) * 4).take(side) {
-            // `along` is F at the texel's left corner; `g` is G there.
-            let (mut g, mut along) = ([0.0f64; 4], [0.0f64; 4]);
-            corners.push(g);
+            // `f` is F at the texel's left corner; `g` is G there.
+            let (mut f, mut g) = ([0.0f64; 4], [0.0f64; 4]);
+            sums.push(f);
+            integrals.push(g);
             for p in row.as_chunks::<4>().0 {
                 let t = decode(*p);
                 for k in 0..4 {
                     let t = t[k] as f64;
-                    g[k] += along[k] + 0.5 * t;
-                    along[k] += t;
+                    g[k] += f[k] + 0.5 * t;
+                    f[k] += t;
                 }
-                corners.push(g);
+                sums.push(f);
+                integrals.push(g);
             }
         }
         // A short buffer (never from the cache, whose tiles are whole) gives
         // the rows it has; the rest stay zero, as missing texels read.
-        corners.resize((side + 1) * side, [0.0; 4]);
+        sums.resize(corners, [0.0; 4]);
+        integrals.resize(corners, [0.0; 4]);
         RowIntegrals {
             side,
-            corners: corners.into_boxed_slice(),
+            sums: sums.into_boxed_slice(),
+            integrals: integrals.into_boxed_slice(),
         }
     }
 
     /// Memory the table holds.
     pub fn bytes(&self) -> usize {
-        std::mem::size_of_val(&*self.corners) + std::mem::size_of::<RowIntegrals>()
+        std::mem::size_of_val(&*self.sums)
+            + std::mem::size_of_val(&*self.integrals)
+            + std::mem::size_of::<RowIntegrals>()
     }
 
     /// The sum over a closed polygon (either winding; the sign follows it)
     /// of the texels under it, each weighted by the area of it covered:
     /// `∮ F dy`, per channel. Vertices are in pixel coordinates of the tile
     /// (pixel `(i, j)` covers `[i, i + 1) × [j, j + 1)`) and lie in
-    /// `[0, side]²`, or past it where `extent` says the texels repeat;
-    /// `texels` are the tile's, as given to [`RowIntegrals::new`].
+    /// `[0, side]²`, or past it where `extent` says the texels repeat.
     #[inline(always)]
-    pub fn boundary(&self, texels: &[u8], extent: Extent, verts: &[[f64; 2]]) -> [f64; 4] {
+    pub fn boundary(&self, extent: Extent, verts: &[[f64; 2]]) -> [f64; 4] {
         let mut sum = [0.0f64; 4];
         if self.side == 0 {
             return sum;
@@ -108,11 +120,11 @@ impl RowIntegrals {
         let n = verts.len();
         if extent == Extent::WHOLE.within(self.side) {
             for k in 0..n {
-                self.edge_inside(texels, verts[k], verts[(k + 1) % n], &mut sum);
+                self.edge_inside(verts[k], verts[(k + 1) % n], &mut sum);
             }
         } else {
             for k in 0..n {
-                self.edge::<true>(texels, extent, verts[k], verts[(k + 1) % n], &mut sum);
+                self.edge::<true>(extent, verts[k], verts[(k + 1) % n], &mut sum);
             }
         }
         sum
@@ -126,7 +138,7 @@ impl RowIntegrals {
     /// walk kept more numbers than there are registers, and spent a third of
     /// its instructions moving them to memory and back.)
     #[inline(always)]
-    fn edge_inside(&self, texels: &[u8], p: [f64; 2], q: [f64; 2], sum: &mut [f64; 4]) {
+    fn edge_inside(&self, p: [f64; 2], q: [f64; 2], sum: &mut [f64; 4]) {
         let Some((lo, hi, sign)) = upwards(p, q) else {
             return;
         };
@@ -134,14 +146,12 @@ impl RowIntegrals {
         let side_f64 = side as f64;
         let first = floor(lo[1].clamp(0.0, side_f64)) as usize;
         let end = (floor(hi[1].clamp(0.0, side_f64)) as usize + 1).min(side);
-        let (stride, row_bytes) = (side + 1, side * 4);
-        let (Some(corners), Some(pixels)) = (
-            self.corners.get(first * stride..end * stride),
-            texels.get(first * row_bytes..end * row_bytes),
-        ) else {
-            // A short buffer: the walk that reads its missing texels as zero.
-            let whole = Extent::WHOLE.within(side);
-            return self.edge::<false>(texels, whole, p, q, sum);
+        let stride = side + 1;
+        let rows = first * stride..end * stride;
+        let (Some(sums), Some(integrals)) = (self.sums.get(rows.clone()), self.integrals.get(rows))
+        else {
+            // (Not reached: the table has every row.)
+            return self.edge::<false>(Extent::WHOLE.within(side), p, q, sum);
         };
         let dxdy = (hi[0] - lo[0]) / (hi[1] - lo[1]);
         // Where the edge is at height `y`: its ends exactly, as `edge` takes them.
@@ -152,18 +162,16 @@ impl RowIntegrals {
                 lo[0] + (y - lo[1]) * dxdy
             }
         };
-        let last = (side - 1) as f64;
+        let columns = [0.0, (side - 1) as f64];
         let mut acc = [0.0f64; 4];
         let rows = end - first;
         let mut r0 = 0;
+        let mut crossings = Crossings::<ROWS>::NONE;
         while r0 < rows {
-            // Each row's stretch [a, b], its rise, and the texels holding a
-            // and b (from `first + r0`, side by side).
-            let mut rise = [0.0f64; ROWS];
-            let (mut a, mut b) = ([0.0f64; ROWS], [0.0f64; ROWS]);
-            let (mut left, mut right) = ([0.0f64; ROWS], [0.0f64; ROWS]);
-            let (mut i, mut j) = ([0usize; ROWS], [0usize; ROWS]);
+            // Where the edge crosses each row (from `first + r0`, side by side).
             let bottom0 = (first + r0) as f64;
+            // Where row `r0` starts in `sums` and `integrals`.
+            let start0 = (r0 * stride) as f64;
             for k in 0..ROWS {
                 // (`bottom0 + k`: the row's index, exactly.)
                 let bottom = bottom0 + k as f64;
@@ -171,38 +179,14 @@ impl RowIntegrals {
                 let top = bottom + 1.0;
                 let y1 = if hi[1] <= top { hi[1] } else { top };
                 let (x0, x1) = (x_at(y0, lo), x_at(y1, hi));
-                rise[k] = y1 - y0;
-                (a[k], b[k]) = if x0 <= x1 { (x0, x1) } else { (x1, x0) };
-                (i[k], left[k]) = cell(a[k], 0.0, last);
-                (j[k], right[k]) = cell(b[k], 0.0, last);
+                let start = start0 + (k * stride) as f64;
+                crossings.set::<false>(k, start, (x0, x1, y1 - y0), columns);
             }
             let n = (rows - r0).min(ROWS);
             for k in 0..n {
-                // Texel `i` of row `r0 + k`: its corners, and its pixel.
-                let (row_corners, row_texels) = ((r0 + k) * stride, (r0 + k) * side);
-                let read = |i: usize| {
-                    let g = corners.get(row_corners + i..row_corners + i + 2);
-                    let t = pixels.as_chunks::<4>().0.get(row_texels + i);
-                    match (g, t) {
-                        (Some(g), Some(t)) => (g[0], g[1], decode(*t).map(f64::from)),
-                        _ => ([0.0; 4], [0.0; 4], [0.0; 4]),
-                    }
-                };
-                let (g0, g1, t) = read(i[k]);
-                let (a, b, left) = (a[k], b[k], left[k]);
-                let mean: [f64; 4] = if b <= left + 1.0 {
-                    // Within one texel F is linear: its mean is its value midway.
-                    let f = 0.5 * (a + b) - left;
-                    std::array::from_fn(|c| g1[c] - g0[c] + (f - 0.5) * t[c])
-                } else {
-                    let ga = integral(g0, g1, t, a - left);
-                    let (h0, h1, u) = read(j[k]);
-                    let gb = integral(h0, h1, u, b - right[k]);
-                    let scale = 1.0 / (b - a);
-                    std::array::from_fn(|c| (gb[c] - ga[c]) * scale)
-                };
+                let part = crossings.part(k, sums, integrals);
                 for c in 0..4 {
-                    acc[c] += rise[k] * mean[c];
+                    acc[c] += part[c];
                 }
             }
             r0 += ROWS;
@@ -221,7 +205,6 @@ impl RowIntegrals {
     #[inline(always)]
     fn edge<const REPEATS: bool>(
         &self,
-        texels: &[u8],
         extent: Extent,
         p: [f64; 2],
         q: [f64; 2],
@@ -263,20 +246,19 @@ impl RowIntegrals {
         let mut top = first as f64;
         for row in first..end {
             top += 1.0;
-            let corners = &self.corners[row * stride..(row + 1) * stride];
-            let pixels = texels
-                .get(row * self.side * 4..(row + 1) * self.side * 4)
-                .unwrap_or_default();
+            let corners = row * stride..(row + 1) * stride;
+            let (sums, integrals) = (&self.sums[corners.clone()], &self.integrals[corners]);
             let last = hi[1] <= top || (REPEATS && row == last_row);
             let (y1, x1) = if last {
                 (hi[1], hi[0])
             } else {
                 (top, lo[0] + (top - lo[1]) * dxdy)
             };
-            let mean = mean_along::<REPEATS>(corners, pixels, columns, x0, x1);
-            let rise = y1 - y0;
+            let mut crossing = Crossings::<1>::NONE;
+            crossing.set::<REPEATS>(0, 0.0, (x0, x1, y1 - y0), columns);
+            let part = crossing.part(0, sums, integrals);
             for k in 0..4 {
-                acc[k] += rise * mean[k];
+                acc[k] += part[k];
             }
             if last {
                 break;
@@ -292,48 +274,105 @@ impl RowIntegrals {
 /// Rows [`RowIntegrals::edge_inside`] plans at once.
 const ROWS: usize = 8;
 
-/// The mean of `F` over `[a, b]` (either order) along a row: `corners` are
-/// the row's `G` at its texel corners, `pixels` its texels, `[first, last]`
-/// the indices of the texels it reads (before them, and with `REPEATS`
-/// after them, F goes on linearly, as if they repeated).
-#[inline(always)]
-fn mean_along<const REPEATS: bool>(
-    corners: &[[f64; 4]],
-    pixels: &[u8],
-    [first, last]: [f64; 2],
-    a: f64,
-    b: f64,
-) -> [f64; 4] {
-    let (a, b) = if a <= b { (a, b) } else { (b, a) };
-    let (i, left) = cell(a, first, last);
-    let (g0, g1, t) = at(corners, pixels, i);
-    if b <= left + 1.0 || (REPEATS && left >= last) {
-        // Within one texel (or past the last) F is linear: its mean is its
-        // value midway.
-        let f = 0.5 * (a + b) - left;
-        return std::array::from_fn(|k| g1[k] - g0[k] + (f - 0.5) * t[k]);
-    }
-    let ga = integral(g0, g1, t, a - left);
-    let (j, right) = cell(b, first, last);
-    let (h0, h1, u) = at(corners, pixels, j);
-    let gb = integral(h0, h1, u, b - right);
-    let scale = 1.0 / (b - a);
-    std::array::from_fn(|k| (gb[k] - ga[k]) * scale)
+/// Where an edge crosses `N` rows, as each row's part of the edge's sum
+/// reads it (side by side, one array per field, so that the compiler plans
+/// the rows in vector instructions): the stretch `[a, b]` along the row
+/// (either order), its rise, and the texels holding its ends.
+#[derive(Clone, Copy, Debug)]
+struct Crossings<const N: usize> {
+    /// The texels holding `a` and `b`, as indices of the table; the same
+    /// when the stretch is within one texel (there `F` is linear, and its
+    /// mean over the stretch is its value midway).
+    i: [usize; N],
+    j: [usize; N],
+    /// Across texel `i`: the stretch's midpoint when within it, else `a`.
+    x: [f64; N],
+    /// `b` across texel `j`.
+    xb: [f64; N],
+    /// The rise, and when not within one texel divided by `b - a` (the
+    /// mean's scale).
+    weight: [f64; N],
 }
 
-/// `G` at `f` (in `[0, 1]`) across a texel, from `G` at its corners and the
-/// texel.
+impl<const N: usize> Crossings<N> {
+    const NONE: Crossings<N> = Crossings {
+        i: [0; N],
+        j: [0; N],
+        x: [0.0; N],
+        xb: [0.0; N],
+        weight: [0.0; N],
+    };
+
+    /// Row `k`'s crossing, the row's corners in the table from `start` on.
+    /// `[first, last]` are the indices of the texels the row reads (before
+    /// them, and with `REPEATS` after them, F goes on linearly, as if they
+    /// repeated).
+    #[inline(always)]
+    fn set<const REPEATS: bool>(
+        &mut self,
+        k: usize,
+        start: f64,
+        (a, b, rise): (f64, f64, f64),
+        [first, last]: [f64; 2],
+    ) {
+        let (a, b) = if a <= b { (a, b) } else { (b, a) };
+        let (i, left) = cell(a, start, first, last);
+        let (j, right) = cell(b, start, first, last);
+        let within = b <= left + 1.0 || (REPEATS && left >= last);
+        self.i[k] = i;
+        self.j[k] = if within { i } else { j };
+        self.x[k] = if within {
+            0.5 * (a + b) - left
+        } else {
+            a - left
+        };
+        self.xb[k] = b - right;
+        self.weight[k] = if within { rise } else { rise / (b - a) };
+    }
+
+    /// Row `k`'s part, its rise times the mean of `F` over its stretch, from
+    /// the table's `F` and `G` at the texel corners.
+    #[inline(always)]
+    fn part(&self, k: usize, sums: &[[f64; 4]], integrals: &[[f64; 4]]) -> [f64; 4] {
+        let i = self.i[k];
+        let Some(&[f0, f1]) = sums.get(i..i + 2) else {
+            return [0.0; 4];
+        };
+        let (x, weight) = (self.x[k], self.weight[k]);
+        let j = self.j[k];
+        if j == i {
+            return along(f0, f1, x).map(|v| v * weight);
+        }
+        let (Some(&g0), Some(&[h0, h1]), Some(&g1)) =
+            (integrals.get(i), sums.get(j..j + 2), integrals.get(j))
+        else {
+            return [0.0; 4];
+        };
+        let (ga, gb) = (integral(g0, f0, f1, x), integral(g1, h0, h1, self.xb[k]));
+        std::array::from_fn(|c| (gb[c] - ga[c]) * weight)
+    }
+}
+
+/// `F` at `x` across a texel (or, past it, going on linearly), from `F` at
+/// its corners: within one texel F is linear, so this is also its mean over
+/// any stretch there whose midpoint is `x`.
 #[inline(always)]
-fn integral(g0: [f64; 4], g1: [f64; 4], t: [f64; 4], f: f64) -> [f64; 4] {
-    let bend = 0.5 * f * (1.0 - f);
-    std::array::from_fn(|k| g0[k] + f * (g1[k] - g0[k]) - bend * t[k])
+fn along(f0: [f64; 4], f1: [f64; 4], x: f64) -> [f64; 4] {
+    std::array::from_fn(|k| f0[k] + x * (f1[k] - f0[k]))
+}
+
+/// `G` at `x` (in `[0, 1]`) across a texel, from `G` at its left corner and
+/// `F` at both.
+#[inline(always)]
+fn integral(g0: [f64; 4], f0: [f64; 4], f1: [f64; 4], x: f64) -> [f64; 4] {
+    std::array::from_fn(|k| g0[k] + x * (f0[k] + 0.5 * x * (f1[k] - f0[k])))
 }
 
 /// The texel holding `x` along a row whose texels read are `first` to
-/// `last` (those for `x` before and after them), as an index and as the
-/// number.
+/// `last` (those for `x` before and after them), as the number, and as an
+/// index into a table where the row starts at `start` (a whole number).
 #[inline(always)]
-fn cell(x: f64, first: f64, last: f64) -> (usize, f64) {
+fn cell(x: f64, start: f64, first: f64, last: f64) -> (usize, f64) {
     const TWO_52: f64 = (1u64 << 52) as f64;
     // Comparisons rather than `clamp`, written so that NaN takes `first` or
     // `last`: an index out of the row is never made.
@@ -342,19 +381,10 @@ fn cell(x: f64, first: f64, last: f64) -> (usize, f64) {
     let whole = if whole <= last { whole } else { last };
     // A whole number below 2^52 is the low bits of itself plus 2^52 (less
     // than a saturating conversion costs).
-    let index = (whole + TWO_52).to_bits().wrapping_sub(TWO_52.to_bits()) as usize;
+    let index = ((start + whole) + TWO_52)
+        .to_bits()
+        .wrapping_sub(TWO_52.to_bits()) as usize;
     (index, whole)
-}
-
-/// `G` at texel `i`'s left and right corners, and the texel (zero where
-/// the row has no pixels).
-#[inline(always)]
-fn at(corners: &[[f64; 4]], pixels: &[u8], i: usize) -> ([f64; 4], [f64; 4], [f64; 4]) {
-    let t = match pixels.as_chunks::<4>().0.get(i) {
-        Some(p) => decode(*p).map(f64::from),
-        None => [0.0; 4],
-    };
-    (corners[i], corners[i + 1], t)
 }
 
 /// Edge `p → q` from its lower end to its upper, and the sign its part of
@@ -435,7 +465,7 @@ mod tests {
                 let (a, b) = (poly[k], poly[(k + 1) % 4]);
                 a[0] * b[1] - b[0] * a[1]
             }).sum::<f64>();
-            let got = table.boundary(&tex, Extent::WHOLE, &poly);
+            let got = table.boundary(Extent::WHOLE, &poly);
             let want = naive(&tex, &poly);
             for k in 0..4 {
                 // ∮ F dy has the polygon's orientation; the covered areas have none.
@@ -458,8 +488,8 @@ mod tests {
             let (p, q) = ([on(p[0], 1), on(p[1], 2)], [on(q[0], 4), on(q[1], 8)]);
             let whole = Extent::WHOLE.within(SIDE);
             let (mut got, mut want) = ([0.0f64; 4], [0.0f64; 4]);
-            table.edge_inside(&tex, p, q, &mut got);
-            table.edge::<false>(&tex, whole, p, q, &mut want);
+            table.edge_inside(p, q, &mut got);
+            table.edge::<false>(whole, p, q, &mut want);
             prop_assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "{:?} vs {:?}", got, want);
         }
 
@@ -469,7 +499,7 @@ mod tests {
             let table = RowIntegrals::new(&tex, SIDE);
             let (x1, y1) = ((x0 + w).min(SIDE), (y0 + h).min(SIDE));
             let (fx0, fy0, fx1, fy1) = (x0 as f64, y0 as f64, x1 as f64, y1 as f64);
-            let got = table.boundary(&tex, Extent::WHOLE, &[[fx0, fy0], [fx1, fy0], [fx1, fy1], [fx0, fy1]]);
+            let got = table.boundary(Extent::WHOLE, &[[fx0, fy0], [fx1, fy0], [fx1, fy1], [fx0, fy1]]);
             let mut want = [0.0f64; 4];
             for j in y0..y1 {
                 for i in x0..x1 {
@@ -490,7 +520,7 @@ mod tests {
     fn a_tile_of_no_side_sums_nothing() {
         let table = RowIntegrals::new(&[], 0);
         assert_eq!(
-            table.boundary(&[], Extent::WHOLE, &[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]),
+            table.boundary(Extent::WHOLE, &[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]),
             [0.0; 4]
         );
     }
