@@ -147,12 +147,7 @@ impl RowIntegrals {
         let first = floor(lo[1].clamp(0.0, side_f64)) as usize;
         let end = (floor(hi[1].clamp(0.0, side_f64)) as usize + 1).min(side);
         let stride = side + 1;
-        let rows = first * stride..end * stride;
-        let (Some(sums), Some(integrals)) = (self.sums.get(rows.clone()), self.integrals.get(rows))
-        else {
-            // (Not reached: the table has every row.)
-            return self.edge::<false>(Extent::WHOLE.within(side), p, q, sum);
-        };
+        let (sums, integrals) = (&self.sums[..], &self.integrals[..]);
         let dxdy = (hi[0] - lo[0]) / (hi[1] - lo[1]);
         // Where the edge is at height `y`: its ends exactly, as `edge` takes them.
         let x_at = |y: f64, end: [f64; 2]| {
@@ -167,11 +162,11 @@ impl RowIntegrals {
         let rows = end - first;
         let mut r0 = 0;
         let mut crossings = Crossings::<ROWS>::NONE;
+        // Row `first + r0`'s index, and where it starts in `sums` and
+        // `integrals`, counted along as numbers (whole, and exact).
+        let (mut bottom0, mut start0) = (first as f64, (first * stride) as f64);
         while r0 < rows {
             // Where the edge crosses each row (from `first + r0`, side by side).
-            let bottom0 = (first + r0) as f64;
-            // Where row `r0` starts in `sums` and `integrals`.
-            let start0 = (r0 * stride) as f64;
             for k in 0..ROWS {
                 // (`bottom0 + k`: the row's index, exactly.)
                 let bottom = bottom0 + k as f64;
@@ -190,6 +185,8 @@ impl RowIntegrals {
                 }
             }
             r0 += ROWS;
+            bottom0 += ROWS as f64;
+            start0 += (ROWS * stride) as f64;
         }
         for k in 0..4 {
             sum[k] += sign * acc[k];
@@ -272,7 +269,7 @@ impl RowIntegrals {
 }
 
 /// Rows [`RowIntegrals::edge_inside`] plans at once.
-const ROWS: usize = 8;
+const ROWS: usize = 4;
 
 /// Where an edge crosses `N` rows, as each row's part of the edge's sum
 /// reads it (side by side, one array per field, so that the compiler plans
