@@ -453,8 +453,8 @@ fn part<S: TileSource + ?Sized>(
     Some(sum_in(table, (ox - shift.0, oy - shift.1), extent, poly))
 }
 
-/// The sum over a polygon (level texels) from a tile's texels and row
-/// integrals, the tile's first pixel at level texel `origin`.
+/// The sum over a polygon (level texels) from a tile's row integrals, the
+/// tile's first pixel at level texel `origin`.
 #[inline(always)]
 fn sum_in(table: &RowIntegrals, origin: (i64, i64), extent: Extent, poly: &[[f64; 2]]) -> [f64; 4] {
     let origin = [origin.0 as f64, origin.1 as f64];
