@@ -328,5 +328,46 @@ fn l1_miss(c: &mut Criterion) {
     );
 }
 
-criterion_group!(benches, l1_hits, l1_hits_incoherent, l1_miss);
+/// What a tile's tables cost once: its texels decoded (which point, bilinear
+/// and trilinear lookups read once a tile has served many), and its row
+/// integrals (which box lookups read).
+fn tile_tables(c: &mut Criterion) {
+    let layout = world_layout();
+    let texture = Texture::new(1, "t", layout);
+    let quads = grid(&layout, 4, 100.5, 100.25, 1.0, 1.0);
+    let source = filled_cache(&texture, Filter::Bilinear, &quads[..1]);
+    let key = TileKey {
+        texture: texture.id,
+        level: 4,
+        x: 0,
+        y: 0,
+    };
+    let texels = source.get(&key).unwrap().texels.clone();
+    let fresh = || Tile::new(key, layout.tile_side(), texels.clone());
+    let cache = TileCache::new(u64::MAX);
+    let mut group = c.benchmark_group("tile_256x256");
+    group.bench_function("decode", |b| {
+        b.iter_batched(
+            fresh,
+            |t| {
+                cache.decode(&t);
+                t
+            },
+            criterion::BatchSize::LargeInput,
+        )
+    });
+    group.bench_function("row_integrals", |b| {
+        b.iter_batched(
+            fresh,
+            |t| {
+                cache.integrate(&t);
+                t
+            },
+            criterion::BatchSize::LargeInput,
+        )
+    });
+    group.finish();
+}
+
+criterion_group!(benches, l1_hits, l1_hits_incoherent, l1_miss, tile_tables);
 criterion_main!(benches);

@@ -164,6 +164,10 @@ fn run_with(
     // when they are planned onto it).
     let mut plans: [Option<Plan>; hot::SLOTS] = [None; hot::SLOTS];
     let mut planner = Planner::default();
+    // Point, bilinear and trilinear lookups for linear output read a tile's
+    // decoded texels once it has them; they are made once it has been read
+    // often enough to pay for them.
+    let decodes = isotropic && settings.output == colour::Output::Linear;
     let mut nonfinite = 0;
     let mut general = 0;
     let mut index = 0;
@@ -211,6 +215,17 @@ fn run_with(
                 _ => hot::run::<{ hot::BOX }>,
             };
             let (done, skipped) = run(&held, &planned, texture, settings, quads, out, lanes, index);
+            if decodes && done > 0 {
+                // Each hot tile may have been read (trilinear lookups read
+                // two levels, a grid across a border two tiles).
+                for (k, h) in hot.iter().enumerate() {
+                    if let Some(h) = h
+                        && !hot[..k].iter().flatten().any(|o| o.entry == h.entry)
+                    {
+                        tiles.serve(h.entry, done, cache);
+                    }
+                }
+            }
             index += done;
             nonfinite += skipped;
             if index == quads.len() {
@@ -386,6 +401,14 @@ impl Lanes {
         );
     }
 }
+
+/// Lookups read from a tile while it is hot, per pixel of the tile, after
+/// which its texels are decoded, for point, bilinear and trilinear lookups
+/// (linear output) to read them with no table look-up per channel. Decoding
+/// a tile of 256² pixels costs about what 2 × 256² such lookups save (see
+/// the README), so a tile read this often pays at most twice what decoding it
+/// at once would, and one read rarely (an incoherent batch's) is not decoded.
+pub(crate) const DECODE_AFTER_PER_PIXEL: u64 = 2;
 
 /// Lookups of a batch through the general path after which, if they are
 /// more than a quarter of those so far, the rest are resolved ahead.
@@ -743,6 +766,7 @@ impl BatchTiles {
             side: layout.tile_side() as usize,
             side_f64: layout.tile_side() as f64,
             texels: &tile.texels[..],
+            decoded: tile.decoded(),
         })
     }
 
@@ -758,6 +782,19 @@ impl BatchTiles {
             && let Some(tile) = &self.entries[at].1
         {
             cache.integrate(tile);
+        }
+    }
+
+    /// Counts `lookups` read from entry `at`'s tile while it was hot, and
+    /// decodes its texels once they reach [`DECODE_AFTER_PER_PIXEL`] a pixel.
+    fn serve(&self, at: usize, lookups: usize, cache: &TileCache) {
+        if let Some((_, Some(tile))) = self.entries.get(at)
+            && tile.serve(
+                lookups as u64,
+                DECODE_AFTER_PER_PIXEL * tile.texels.len() as u64 / 4,
+            )
+        {
+            cache.decode(tile);
         }
     }
 

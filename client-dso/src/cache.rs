@@ -28,6 +28,15 @@ pub struct Tile {
     /// Made the first time a box lookup reads the tile, through
     /// [`TileCache::integrate`] (which counts it against the budget).
     integrals: OnceLock<RowIntegrals>,
+    /// The texels decoded ([`colour::decode`]), made through
+    /// [`TileCache::decode`] (which counts them against the budget) once
+    /// point, bilinear and trilinear lookups have read the tile often (see
+    /// [`Tile::serve`]).
+    ///
+    /// [`colour::decode`]: crate::colour::decode
+    decoded: OnceLock<Box<[[f32; 4]]>>,
+    /// Lookups batches have read from the tile while it was hot.
+    served: AtomicU64,
 }
 
 impl Tile {
@@ -37,6 +46,8 @@ impl Tile {
             side,
             texels,
             integrals: OnceLock::new(),
+            decoded: OnceLock::new(),
+            served: AtomicU64::new(0),
         }
     }
 
@@ -45,12 +56,29 @@ impl Tile {
         self.integrals.get()
     }
 
-    /// Memory the tile holds: texels, and row integrals once made (16
-    /// times the texels: a box lookup's cost is then per row, not per texel).
+    /// The tile's texels decoded, if they have been.
+    pub fn decoded(&self) -> Option<&[[f32; 4]]> {
+        self.decoded.get().map(|d| &d[..])
+    }
+
+    /// Counts `lookups` more read from the tile; whether the count has just
+    /// reached `decode_after` (then decoding it is worth its cost).
+    pub(crate) fn serve(&self, lookups: u64, decode_after: u64) -> bool {
+        let before = self.served.fetch_add(lookups, Ordering::Relaxed);
+        before < decode_after && before.saturating_add(lookups) >= decode_after
+    }
+
+    /// Memory the tile holds: texels, row integrals once made (16 times the
+    /// texels: a box lookup's cost is then per row, not per texel), and its
+    /// texels decoded once they are (4 times).
     fn bytes(&self) -> usize {
         self.texels.len()
             + std::mem::size_of::<Tile>()
             + self.integrals.get().map_or(0, RowIntegrals::bytes)
+            + self
+                .decoded
+                .get()
+                .map_or(0, |d| std::mem::size_of_val(&d[..]))
     }
 }
 
@@ -237,6 +265,28 @@ impl TileCache {
             let table = RowIntegrals::new(&tile.texels, tile.side as usize);
             made = table.bytes();
             table
+        });
+        if made > 0 {
+            self.resident.fetch_add(made, Ordering::Relaxed);
+            self.shrink(shard_of(&tile.key));
+        }
+    }
+
+    /// Decodes a tile's texels if they are not yet, and counts them as
+    /// resident, as [`TileCache::integrate`] counts row integrals.
+    pub fn decode(&self, tile: &Tile) {
+        if tile.decoded.get().is_some() {
+            return;
+        }
+        let mut made = 0;
+        tile.decoded.get_or_init(|| {
+            let decoded: Box<[[f32; 4]]> = tile
+                .texels
+                .chunks_exact(4)
+                .map(|p| crate::colour::decode([p[0], p[1], p[2], p[3]]))
+                .collect();
+            made = std::mem::size_of_val(&decoded[..]);
+            decoded
         });
         if made > 0 {
             self.resident.fetch_add(made, Ordering::Relaxed);
@@ -453,6 +503,64 @@ mod tests {
         let s = cache.stats();
         assert!(s.evictions >= 1, "{s:?}");
         assert!(s.resident_bytes <= (3 * plain + 2 * table) as u64, "{s:?}");
+    }
+
+    /// Decoded texels are each texel's `decode`, count against the budget
+    /// from when they are made (four times the texels), and are let go with
+    /// their tile.
+    #[test]
+    fn decoded_texels_count_against_the_budget() {
+        let side = 16usize;
+        let square = |x: u64| {
+            let texels: Vec<u8> = (0..side * side * 4).map(|k| (k * 37 % 256) as u8).collect();
+            let key = TileKey {
+                texture: 7,
+                level: 3,
+                x,
+                y: 1,
+            };
+            Arc::new(Tile::new(key, side as u32, Bytes::from(texels)))
+        };
+        let plain = square(0).bytes();
+        let decoded = side * side * 16;
+        let cache = TileCache::new((3 * plain + 2 * decoded) as u64);
+        let a = square(0);
+        cache.insert(Arc::clone(&a));
+        assert!(a.decoded().is_none());
+        cache.decode(&a);
+        cache.decode(&a);
+        let got = a.decoded().unwrap();
+        assert_eq!(got.len(), side * side);
+        for (p, d) in a.texels.chunks_exact(4).zip(got) {
+            let want = crate::colour::decode([p[0], p[1], p[2], p[3]]);
+            assert_eq!(d.map(f32::to_bits), want.map(f32::to_bits));
+        }
+        assert_eq!(
+            cache.stats().resident_bytes,
+            (plain + decoded) as u64,
+            "made once, counted once"
+        );
+        drop(a);
+        for x in 1..3 {
+            let t = square(x);
+            cache.insert(Arc::clone(&t));
+            cache.decode(&t);
+        }
+        let s = cache.stats();
+        assert!(s.evictions >= 1, "{s:?}");
+        assert!(
+            s.resident_bytes <= (3 * plain + 2 * decoded) as u64,
+            "{s:?}"
+        );
+    }
+
+    /// `serve` says so once, when the count reaches the threshold.
+    #[test]
+    fn serve_says_once_when_the_threshold_is_reached() {
+        let t = tile(0, 16);
+        let said: Vec<bool> = [3, 3, 3, 100, 5].iter().map(|&n| t.serve(n, 9)).collect();
+        assert_eq!(said, [false, false, true, false, false]);
+        assert!(tile(1, 16).serve(20, 9), "reached in one step");
     }
 
     #[test]

@@ -88,6 +88,78 @@ pub(crate) fn opaque_rgba(c: &[[f32; 8]; 3], out: &mut [[f32; 4]; 8]) {
     }
 }
 
+/// The instructions [`vectorized`] runs with, asked once for many lanes
+/// (asked per lane, it costs five instructions each).
+#[derive(Clone, Copy)]
+pub(crate) struct Isa(#[cfg(target_arch = "x86_64")] Option<pulp::x86::V3>);
+
+/// [`Isa`], inside [`vectorized`].
+#[inline(always)]
+pub(crate) fn isa() -> Isa {
+    Isa(
+        #[cfg(target_arch = "x86_64")]
+        v3(),
+    )
+}
+
+/// One decoded RGBA value, as a vector where the build has them.
+#[cfg(target_arch = "x86_64")]
+type Rgba = std::arch::x86_64::__m128;
+
+/// `lerp(lerp(p, q, fx), lerp(r, t, fx), fy)` of four decoded texels
+/// `[p, q, r, t]`, channel by channel, with `lerp` the
+/// [`bilinear::lerp`](crate::filter::bilinear::lerp) every bilinear read
+/// uses: one lane's bilinear value, all four channels in one vector.
+/// Inside [`vectorized`]; the loop is the reference.
+#[inline(always)]
+pub(crate) fn bilerp(isa: Isa, [p, q, r, t]: [&[f32; 4]; 4], fx: f32, fy: f32) -> [f32; 4] {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(simd) = isa.0 {
+        let sse = simd.sse;
+        let v = |x: &[f32; 4]| -> Rgba { pulp::cast(*x) };
+        let (wx, wy) = (sse._mm_set1_ps(fx), sse._mm_set1_ps(fy));
+        let lerp =
+            |x: Rgba, y: Rgba, w: Rgba| sse._mm_add_ps(x, sse._mm_mul_ps(sse._mm_sub_ps(y, x), w));
+        return pulp::cast(lerp(lerp(v(p), v(q), wx), lerp(v(r), v(t), wx), wy));
+    }
+    use crate::filter::bilinear::lerp;
+    std::array::from_fn(|c| lerp(lerp(p[c], q[c], fx), lerp(r[c], t[c], fx), fy))
+}
+
+/// [`filter::mix`](crate::filter::mix)`(a, b, w)`, the four channels in one
+/// vector. Inside [`vectorized`]; the loop is the reference.
+#[inline(always)]
+pub(crate) fn mix(isa: Isa, a: [f32; 4], b: [f32; 4], w: f32) -> [f32; 4] {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(simd) = isa.0 {
+        let sse = simd.sse;
+        let (a, b): (Rgba, Rgba) = (pulp::cast(a), pulp::cast(b));
+        let w = sse._mm_set1_ps(w);
+        return pulp::cast(sse._mm_add_ps(a, sse._mm_mul_ps(sse._mm_sub_ps(b, a), w)));
+    }
+    crate::filter::mix(a, b, w)
+}
+
+/// [`colour::finish`](crate::colour::finish) for linear output: each channel
+/// `bound(x, a)`, alpha `a = bound(alpha, 1)`, in one vector. (The
+/// compiler makes each channel's bounds scalar: 30 instructions, here 4.)
+/// Inside [`vectorized`]; the loop is the reference.
+#[inline(always)]
+pub(crate) fn finish_linear(isa: Isa, v: [f32; 4]) -> [f32; 4] {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(simd) = isa.0 {
+        let sse = simd.sse;
+        // `x > 0 ? x : 0` (NaN and −0 give +0, as in `opaque_rgba`), then
+        // `x < a ? x : a` with `a` alpha's bound (its own bound is `a`).
+        let x = sse._mm_max_ps(pulp::cast(v), sse._mm_setzero_ps());
+        let alpha = sse._mm_min_ps(simd.avx._mm_permute_ps::<0xff>(x), sse._mm_set1_ps(1.0));
+        return pulp::cast(sse._mm_min_ps(x, alpha));
+    }
+    let a = crate::colour::bound(v[3], 1.0);
+    let c = |x: f32| crate::colour::bound(x, a);
+    [c(v[0]), c(v[1]), c(v[2]), a]
+}
+
 #[cfg(test)]
 thread_local! {
     /// Whether this thread runs [`vectorized`] code as built (SSE2), as a
@@ -123,6 +195,55 @@ mod tests {
             vectorized(|| opaque_rgba(&c, &mut got));
             BASELINE.set(false);
             prop_assert_eq!(got.map(|v| v.map(f32::to_bits)), want.map(|v| v.map(f32::to_bits)));
+        }
+    }
+
+    /// Floats with NaN, −0, 0, 1 and the infinities mixed in.
+    fn floats<const N: usize>() -> impl Strategy<Value = [f32; N]> {
+        let special = [f32::NAN, -0.0, 0.0, 1.0, f32::INFINITY, f32::NEG_INFINITY];
+        let one = prop_oneof![
+            prop::num::f32::ANY,
+            prop::sample::select(special.to_vec()),
+            0.0f32..=1.0,
+        ];
+        prop::collection::vec(one, N).prop_map(|v| std::array::from_fn(|k| v[k]))
+    }
+
+    /// Runs `f` in the AVX2 build and in the loop's; returns both.
+    fn both<R>(f: impl Fn(Isa) -> R) -> (R, R) {
+        let wide = vectorized(|| f(isa()));
+        BASELINE.set(true);
+        let plain = vectorized(|| f(isa()));
+        BASELINE.set(false);
+        (wide, plain)
+    }
+
+    proptest! {
+        /// `bilerp`, `mix` and `finish_linear` in the AVX2 build are the
+        /// loops', bit for bit, for any floats (NaN for NaN).
+        #[test]
+        fn lane_vectors_are_the_loops(
+            texels in floats::<16>(),
+            w in floats::<3>(),
+        ) {
+            let t = |k: usize| -> [f32; 4] { std::array::from_fn(|c| texels[4 * k + c]) };
+            let (p, q, r, s) = (t(0), t(1), t(2), t(3));
+            // Bits, any NaN as one (which of two NaN operands an instruction
+            // returns follows the compiler's operand order, in both builds).
+            let bits = |v: [f32; 4]| v.map(|x| if x.is_nan() { u32::MAX } else { x.to_bits() });
+            let (a, b) = both(|isa| bits(bilerp(isa, [&p, &q, &r, &s], w[0], w[1])));
+            prop_assert_eq!(a, b);
+            let (a, b) = both(|isa| bits(mix(isa, p, q, w[2])));
+            prop_assert_eq!(a, b);
+            let (a, b) = both(|isa| bits(finish_linear(isa, p)));
+            prop_assert_eq!(a, b);
+            // And the loops are the filters' own arithmetic.
+            BASELINE.set(true);
+            let lerp = crate::filter::bilinear::lerp;
+            let want: [f32; 4] = std::array::from_fn(|c| lerp(lerp(p[c], q[c], w[0]), lerp(r[c], s[c], w[0]), w[1]));
+            prop_assert_eq!(bits(vectorized(|| bilerp(isa(), [&p, &q, &r, &s], w[0], w[1]))), bits(want));
+            prop_assert_eq!(bits(vectorized(|| finish_linear(isa(), p))), bits(crate::colour::finish(p, crate::colour::Output::Linear)));
+            BASELINE.set(false);
         }
     }
 

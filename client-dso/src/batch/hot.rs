@@ -49,6 +49,9 @@ pub(super) struct HotTexels<'a> {
     /// instructions per lookup).
     pub side_f64: f64,
     pub texels: &'a [u8],
+    /// The texels decoded, where the tile has them (see
+    /// [`Tile::serve`](crate::cache::Tile::serve)).
+    pub decoded: Option<&'a [[f32; 4]]>,
 }
 
 const TWO_52: f64 = (1u64 << 52) as f64;
@@ -419,6 +422,9 @@ fn isotropic_block<const KIND: u8>(
     if !same {
         return false;
     }
+    if output == Output::Linear && decoded_block::<KIND>(hot, level, center, lod, out) {
+        return true;
+    }
     if KIND == POINT {
         return point_block(hot, level, center, output, out);
     }
@@ -455,6 +461,109 @@ fn isotropic_block<const KIND: u8>(
         },
     );
     finished.flatten().is_some()
+}
+
+/// [`isotropic_block`] for linear output, from hot tiles whose texels are
+/// decoded: four loads a lane and the channels as one vector, no table
+/// look-up per channel. Whether it wrote `out` (not when a lane's texels are
+/// in neither hot tile of their level, or in one not decoded: then `out` is
+/// left alone).
+#[inline(always)]
+fn decoded_block<const KIND: u8>(
+    hot: &Held<'_>,
+    level: u32,
+    center: &[[f64; 2]; BLOCK],
+    lod: &[f64; BLOCK],
+    out: &mut [[f32; 4]; BLOCK],
+) -> bool {
+    // Every hot tile of the levels read decoded, else none of the work.
+    let decoded = |level: u32| {
+        held(hot, level, 0).is_some()
+            && (0..2).all(|k| held(hot, level, k).is_none_or(|t| t.decoded.is_some()))
+    };
+    if !decoded(level) || (KIND == TRILINEAR && !decoded(level + 1)) {
+        return false;
+    }
+    let isa = crate::wide::isa();
+    let (offset, n) = if KIND == POINT {
+        (0.0, 1.0)
+    } else {
+        (0.5, 2.0)
+    };
+    let read = |level: u32| {
+        locate_block(
+            hot,
+            level,
+            center,
+            (offset, n),
+            #[inline(always)]
+            |l| match KIND {
+                POINT => decoded_values::<1>(l, isa),
+                _ => decoded_values::<2>(l, isa),
+            },
+        )
+    };
+    let Some(coarse) = read(level) else {
+        return false;
+    };
+    if KIND == TRILINEAR {
+        // The finer level's weights, as `footprint::level_pair` gives them.
+        let low = level as f64;
+        let weight: [f32; BLOCK] = std::array::from_fn(|k| (lod[k] - low) as f32);
+        if weight.iter().any(|&w| w > 0.0) {
+            let Some(fine) = read(level + 1) else {
+                return false;
+            };
+            for (k, out) in out.iter_mut().enumerate() {
+                let value = match weight[k] > 0.0 {
+                    true => crate::wide::mix(isa, coarse[k], fine[k], weight[k]),
+                    false => coarse[k],
+                };
+                *out = crate::wide::finish_linear(isa, value);
+            }
+            return true;
+        }
+    }
+    for (out, value) in out.iter_mut().zip(coarse) {
+        *out = crate::wide::finish_linear(isa, value);
+    }
+    true
+}
+
+/// The values (before [`finish`]) of [`BLOCK`] lookups [`locate_block`]
+/// found, from their tiles' decoded texels: the texel itself (`N` 1, point)
+/// or [`bilinear::blend`] of the 2 x 2 from it (`N` 2), the same values as
+/// from the tiles' bytes. `None` when a lane's tile is not decoded.
+#[inline(always)]
+fn decoded_values<const N: usize>(
+    l: &Located<'_, '_>,
+    isa: crate::wide::Isa,
+) -> Option<[[f32; 4]; BLOCK]> {
+    let read = |decoded: &[[f32; 4]], side: usize, k: usize| -> Option<[f32; 4]> {
+        let at = l.at[k] / 4;
+        if N == 1 {
+            return decoded.get(at).copied();
+        }
+        // Both rows in one slice: one bounds check.
+        let rows = decoded.get(at..at + side + 2)?;
+        let (top, bottom) = (rows.first_chunk::<2>()?, rows.last_chunk::<2>()?);
+        let texels = [&top[0], &top[1], &bottom[0], &bottom[1]];
+        Some(crate::wide::bilerp(isa, texels, l.fx[k], l.fy[k]))
+    };
+    let mut values = [[0.0f32; 4]; BLOCK];
+    if l.single {
+        // One tile: its table found once.
+        let (decoded, side) = (l.tiles[0].decoded?, l.tiles[0].side);
+        for (k, value) in values.iter_mut().enumerate() {
+            *value = read(decoded, side, k)?;
+        }
+    } else {
+        for (k, value) in values.iter_mut().enumerate() {
+            let t = l.tiles[k];
+            *value = read(t.decoded?, t.side, k)?;
+        }
+    }
+    Some(values)
 }
 
 /// [`filter::mix`] of the coarser and finer level's values by `weight` (the
@@ -497,6 +606,8 @@ fn trilinear_finish(
 /// and [`read_bilinear`] pick), the byte of its first texel there, and the
 /// fractional parts.
 struct Located<'h, 'a> {
+    /// Whether every lane's tile is the first (`tiles[0]`).
+    single: bool,
     tiles: [&'h HotTexels<'a>; BLOCK],
     at: [usize; BLOCK],
     fx: [f32; BLOCK],
@@ -537,7 +648,8 @@ fn locate_block<'h, 'a, R>(
         (in_first[k], at[k]) = place(first, k);
     }
     let mut tiles = [first; BLOCK];
-    if in_first.contains(&false) {
+    let single = !in_first.contains(&false);
+    if !single {
         // Across a tile border: the lanes outside the first tile from the
         // second, as they would be one by one.
         let second = held(hot, level, 1)?;
@@ -551,7 +663,13 @@ fn locate_block<'h, 'a, R>(
             }
         }
     }
-    read(&Located { tiles, at, fx, fy })
+    read(&Located {
+        single,
+        tiles,
+        at,
+        fx,
+        fy,
+    })
 }
 
 /// [`read_point`] of [`BLOCK`] centres at `level`, finished for `output`
@@ -1001,11 +1119,32 @@ mod tests {
         let texture = Texture::new(3, "t", layout);
         let cache = TileCache::new(1 << 30);
         let mut out = vec![[f32::NAN; 4]; quads.len()];
-        let fetch = |keys: &[TileKey]| Ok(tiles_of(&source, keys));
+        let fetched = std::cell::RefCell::new(Vec::new());
+        let fetch = |keys: &[TileKey]| {
+            let tiles = tiles_of(&source, keys);
+            fetched.borrow_mut().extend(tiles.iter().cloned());
+            Ok(tiles)
+        };
         batch::run(&texture, settings, quads, &mut out, &cache, fetch).unwrap();
         let mut out = vec![[f32::NAN; 4]; quads.len()];
         let outcome = batch::run(&texture, settings, quads, &mut out, &cache, fetch).unwrap();
         prop_assert_eq!(outcome.fetched, 0);
+        // Once more with every tile's texels decoded, as a tile read often
+        // has them.
+        for tile in fetched.borrow().iter() {
+            cache.decode(tile);
+        }
+        let mut decoded = vec![[f32::NAN; 4]; quads.len()];
+        batch::run(&texture, settings, quads, &mut decoded, &cache, fetch).unwrap();
+        for (k, (a, b)) in out.iter().zip(&decoded).enumerate() {
+            prop_assert_eq!(
+                a.map(f32::to_bits),
+                b.map(f32::to_bits),
+                "{:?} {:?}",
+                filter,
+                quads[k]
+            );
+        }
         let mut nonfinite = 0;
         for (q, got) in quads.iter().zip(&out) {
             let fp = footprint::footprint_for(
@@ -1118,6 +1257,71 @@ mod tests {
         evicted_then_let_go(&cache, &layout, &key, || {
             batch::run(&texture, &settings, &elsewhere, &mut out, &cache, fetch).unwrap();
         });
+    }
+
+    /// A tile's texels are decoded once batches have read it
+    /// `DECODE_AFTER_PER_PIXEL` lookups a pixel while it was hot, and not
+    /// before; batches for encoded output, and box lookups, decode nothing.
+    #[test]
+    fn tiles_read_often_are_decoded() {
+        let layout = world([WrapMode::Periodic, WrapMode::Clamp]);
+        let source = Synthetic::new(layout, hashed_texel);
+        let threshold = batch::DECODE_AFTER_PER_PIXEL as usize * layout.tile_bytes() / 4;
+        let quads = grid([0.3, 0.4], 2e-3, 0.3, 1.0, 8, &[0.0]);
+        let out = vec![[0.0f32; 4]; quads.len()];
+        let run = |settings: &Settings, batches: usize| {
+            let texture = Texture::new(3, "t", layout);
+            let cache = TileCache::new(1 << 30);
+            let fetched = std::cell::RefCell::new(Vec::new());
+            let fetch = |keys: &[TileKey]| {
+                let tiles = tiles_of(&source, keys);
+                fetched.borrow_mut().extend(tiles.iter().cloned());
+                Ok(tiles)
+            };
+            let mut out = out.clone();
+            // Lookups run when each tile was first found decoded.
+            let mut decoded_after = Vec::new();
+            for k in 1..=batches {
+                batch::run(&texture, settings, &quads, &mut out, &cache, fetch).unwrap();
+                for (t, tile) in fetched.borrow().iter().enumerate() {
+                    if tile.decoded().is_some() && decoded_after.len() <= t {
+                        decoded_after.resize(t + 1, usize::MAX);
+                    }
+                    if tile.decoded().is_some() && decoded_after[t] == usize::MAX {
+                        decoded_after[t] = k * quads.len();
+                    }
+                }
+            }
+            (fetched.borrow().len(), decoded_after)
+        };
+        let batches = 4 * threshold / quads.len();
+        for filter in [Filter::Point, Filter::Bilinear, Filter::Trilinear] {
+            let (tiles, decoded_after) = run(&Settings::new(filter), batches);
+            assert!(
+                !decoded_after.is_empty(),
+                "{filter:?}: {tiles} tiles, none decoded"
+            );
+            for &after in decoded_after.iter().filter(|&&a| a != usize::MAX) {
+                assert!(
+                    after >= threshold,
+                    "{filter:?}: decoded after {after} lookups"
+                );
+            }
+            // The tiles a lookup reads in the end are decoded.
+            assert!(
+                decoded_after.iter().any(|&a| a <= 2 * threshold),
+                "{filter:?} {decoded_after:?}"
+            );
+        }
+        let encoded = Settings {
+            output: Output::Encoded,
+            ..Settings::new(Filter::Bilinear)
+        };
+        for settings in [encoded, Settings::new(Filter::Box)] {
+            let (tiles, decoded_after) = run(&settings, batches);
+            assert!(tiles > 0);
+            assert!(decoded_after.is_empty(), "{settings:?}: {decoded_after:?}");
+        }
     }
 
     /// A thread alternating textures (a shader reading colour, then bump,
