@@ -462,96 +462,72 @@ mod tests {
         assert!(cache.stats().resident_bytes <= (per * 4) as u64);
     }
 
-    /// Row integrals count against the budget from when they are made, and
-    /// are let go with their tile.
-    #[test]
-    fn row_integrals_count_against_the_budget() {
+    /// A square tile of 16² pixels (varied texels) at `x`.
+    fn square(x: u64) -> Arc<Tile> {
         let side = 16usize;
-        let square = |x: u64| {
-            Arc::new(Tile::new(
-                TileKey {
-                    texture: 7,
-                    level: 3,
-                    x,
-                    y: 1,
-                },
-                side as u32,
-                Bytes::from(vec![200u8; side * side * 4]),
-            ))
+        let texels: Vec<u8> = (0..side * side * 4).map(|k| (k * 37 % 256) as u8).collect();
+        let key = TileKey {
+            texture: 7,
+            level: 3,
+            x,
+            y: 1,
         };
+        Arc::new(Tile::new(key, side as u32, Bytes::from(texels)))
+    }
+
+    /// A table `make` makes of a tile counts against the budget from when it
+    /// is made (`table` bytes, once however often it is made; `check` looks
+    /// at the first), and is let go with its tile: two more tiles with
+    /// tables do not fit, and making the last evicts.
+    fn table_counts_against_the_budget(
+        table: usize,
+        make: impl Fn(&TileCache, &Tile),
+        check: impl Fn(&Tile),
+    ) {
         let plain = square(0).bytes();
-        let table = RowIntegrals::new(&[200u8; 16 * 16 * 4], side).bytes();
         let cache = TileCache::new((3 * plain + 2 * table) as u64);
         let a = square(0);
         cache.insert(Arc::clone(&a));
         assert_eq!(cache.stats().resident_bytes, plain as u64);
-        cache.integrate(&a);
-        cache.integrate(&a);
-        assert!(a.integrals().is_some());
+        make(&cache, &a);
+        make(&cache, &a);
+        check(&a);
         assert_eq!(
             cache.stats().resident_bytes,
             (plain + table) as u64,
             "made once, counted once"
         );
         drop(a);
-        // Two more tiles with integrals do not fit: making the last evicts.
         for x in 1..3 {
             let t = square(x);
             cache.insert(Arc::clone(&t));
-            cache.integrate(&t);
+            make(&cache, &t);
         }
         let s = cache.stats();
         assert!(s.evictions >= 1, "{s:?}");
         assert!(s.resident_bytes <= (3 * plain + 2 * table) as u64, "{s:?}");
     }
 
-    /// Decoded texels are each texel's `decode`, count against the budget
-    /// from when they are made (four times the texels), and are let go with
-    /// their tile.
+    #[test]
+    fn row_integrals_count_against_the_budget() {
+        let t = square(0);
+        let table = RowIntegrals::new(&t.texels, 16).bytes();
+        table_counts_against_the_budget(table, TileCache::integrate, |t| {
+            assert!(t.integrals().is_some())
+        });
+    }
+
+    /// Decoded texels are each texel's `decode`, four times the texels.
     #[test]
     fn decoded_texels_count_against_the_budget() {
-        let side = 16usize;
-        let square = |x: u64| {
-            let texels: Vec<u8> = (0..side * side * 4).map(|k| (k * 37 % 256) as u8).collect();
-            let key = TileKey {
-                texture: 7,
-                level: 3,
-                x,
-                y: 1,
-            };
-            Arc::new(Tile::new(key, side as u32, Bytes::from(texels)))
-        };
-        let plain = square(0).bytes();
-        let decoded = side * side * 16;
-        let cache = TileCache::new((3 * plain + 2 * decoded) as u64);
-        let a = square(0);
-        cache.insert(Arc::clone(&a));
-        assert!(a.decoded().is_none());
-        cache.decode(&a);
-        cache.decode(&a);
-        let got = a.decoded().unwrap();
-        assert_eq!(got.len(), side * side);
-        for (p, d) in a.texels.chunks_exact(4).zip(got) {
-            let want = crate::colour::decode([p[0], p[1], p[2], p[3]]);
-            assert_eq!(d.map(f32::to_bits), want.map(f32::to_bits));
-        }
-        assert_eq!(
-            cache.stats().resident_bytes,
-            (plain + decoded) as u64,
-            "made once, counted once"
-        );
-        drop(a);
-        for x in 1..3 {
-            let t = square(x);
-            cache.insert(Arc::clone(&t));
-            cache.decode(&t);
-        }
-        let s = cache.stats();
-        assert!(s.evictions >= 1, "{s:?}");
-        assert!(
-            s.resident_bytes <= (3 * plain + 2 * decoded) as u64,
-            "{s:?}"
-        );
+        table_counts_against_the_budget(16 * 16 * 16, TileCache::decode, |t| {
+            let got = t.decoded().unwrap();
+            assert_eq!(got.len(), 16 * 16);
+            for (p, d) in t.texels.chunks_exact(4).zip(got) {
+                let want = crate::colour::decode([p[0], p[1], p[2], p[3]]);
+                assert_eq!(d.map(f32::to_bits), want.map(f32::to_bits));
+            }
+        });
     }
 
     /// `serve` says so once, when the count reaches the threshold.
