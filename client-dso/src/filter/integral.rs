@@ -131,21 +131,59 @@ impl RowIntegrals {
     }
 
     /// [`RowIntegrals::edge`] within the tile's pixels (the extent is the
-    /// whole tile), the same arithmetic in the same order, so the same sums,
-    /// in two passes over [`ROWS`] rows at a time: first where the edge
-    /// crosses each row and which texels those stretches end in, side by
-    /// side; then the rows' tables read at those texels. (In one pass the
-    /// walk kept more numbers than there are registers, and spent a third of
-    /// its instructions moving them to memory and back.)
+    /// whole tile): an edge within one column of texels (any steep edge of
+    /// an upright quad) by [`RowIntegrals::edge_in_column`], with no plan
+    /// per row; any other by [`RowIntegrals::edge_planned`].
     #[inline(always)]
     fn edge_inside(&self, p: [f64; 2], q: [f64; 2], sum: &mut [f64; 4]) {
-        let Some((lo, hi, sign)) = upwards(p, q) else {
+        let Some(edge) = upwards(p, q) else {
             return;
         };
+        let rows = self.rows_crossed(edge);
+        match self.column_of(edge) {
+            Some(column) => self.edge_in_column(edge, rows, column, sum),
+            None => self.edge_planned(edge, rows, sum),
+        }
+    }
+
+    /// The pixel rows an edge inside the tile crosses.
+    #[inline(always)]
+    fn rows_crossed(&self, (lo, hi, _): Upwards) -> std::ops::Range<usize> {
+        let side = self.side as f64;
+        let first = floor(within(lo[1], side));
+        let end = floor(within(hi[1], side)) + 1.0;
+        whole_index(first)..whole_index(if end < side { end } else { side })
+    }
+
+    /// The column of texels (its left border) an edge inside the tile lies
+    /// within, if it does (never for NaN).
+    #[inline(always)]
+    fn column_of(&self, (lo, hi, _): Upwards) -> Option<f64> {
+        let side = self.side as f64;
+        let (left, right) = if lo[0] <= hi[0] {
+            (lo[0], hi[0])
+        } else {
+            (hi[0], lo[0])
+        };
+        let column = floor(within(left, side - 1.0));
+        (left >= column && right <= column + 1.0).then_some(column)
+    }
+
+    /// [`RowIntegrals::edge`] over `first..end` inside the tile, the same
+    /// arithmetic in the same order, so the same sums, in two passes over
+    /// [`ROWS`] rows at a time: first where the edge crosses each row and
+    /// which texels those stretches end in, side by side; then the rows'
+    /// tables read at those texels. (In one pass the walk kept more numbers
+    /// than there are registers, and spent a third of its instructions
+    /// moving them to memory and back.)
+    #[inline(always)]
+    fn edge_planned(
+        &self,
+        (lo, hi, sign): Upwards,
+        std::ops::Range { start: first, end }: std::ops::Range<usize>,
+        sum: &mut [f64; 4],
+    ) {
         let side = self.side;
-        let side_f64 = side as f64;
-        let first = floor(lo[1].clamp(0.0, side_f64)) as usize;
-        let end = (floor(hi[1].clamp(0.0, side_f64)) as usize + 1).min(side);
         let stride = side + 1;
         let (sums, integrals) = (&self.sums[..], &self.integrals[..]);
         let dxdy = (hi[0] - lo[0]) / (hi[1] - lo[1]);
@@ -187,6 +225,50 @@ impl RowIntegrals {
             r0 += ROWS;
             bottom0 += ROWS as f64;
             start0 += (ROWS * stride) as f64;
+        }
+        for k in 0..4 {
+            sum[k] += sign * acc[k];
+        }
+    }
+
+    /// [`RowIntegrals::edge_inside`] of an edge `lo → hi` (upwards, its sum
+    /// taking `sign`) within the column of texels from `column` (whole, in
+    /// `[0, side)`) to `column + 1`, over pixel rows `rows`: in each row,
+    /// the rise times `F` midway up the row's stretch, which on a stretch
+    /// within one texel is its mean. The same sums as the row plan's up to
+    /// rounding (`F` midway is reached from the edge's lower end here, from
+    /// the stretch's ends there).
+    #[inline(always)]
+    fn edge_in_column(
+        &self,
+        (lo, hi, sign): Upwards,
+        rows: std::ops::Range<usize>,
+        column: f64,
+        sum: &mut [f64; 4],
+    ) {
+        let stride = self.side + 1;
+        let c = whole_index(column);
+        let Some(table) = self.sums.get(rows.start * stride..rows.end * stride) else {
+            return;
+        };
+        if c + 1 >= stride {
+            return;
+        }
+        let dxdy = (hi[0] - lo[0]) / (hi[1] - lo[1]);
+        let across = lo[0] - column;
+        let mut acc = [0.0f64; 4];
+        let mut bottom = rows.start as f64;
+        for row in table.chunks_exact(stride) {
+            let top = bottom + 1.0;
+            let y0 = if bottom > lo[1] { bottom } else { lo[1] };
+            let y1 = if hi[1] <= top { hi[1] } else { top };
+            let x = across + (0.5 * (y0 + y1) - lo[1]) * dxdy;
+            let part = along(row[c], row[c + 1], x);
+            let rise = y1 - y0;
+            for k in 0..4 {
+                acc[k] += part[k] * rise;
+            }
+            bottom = top;
         }
         for k in 0..4 {
             sum[k] += sign * acc[k];
@@ -370,25 +452,38 @@ fn integral(g0: [f64; 4], f0: [f64; 4], f1: [f64; 4], x: f64) -> [f64; 4] {
 /// index into a table where the row starts at `start` (a whole number).
 #[inline(always)]
 fn cell(x: f64, start: f64, first: f64, last: f64) -> (usize, f64) {
-    const TWO_52: f64 = (1u64 << 52) as f64;
     // Comparisons rather than `clamp`, written so that NaN takes `first` or
     // `last`: an index out of the row is never made.
     let x = if x > first { x } else { first };
     let whole = floor(x);
     let whole = if whole <= last { whole } else { last };
-    // A whole number below 2^52 is the low bits of itself plus 2^52 (less
-    // than a saturating conversion costs).
-    let index = ((start + whole) + TWO_52)
-        .to_bits()
-        .wrapping_sub(TWO_52.to_bits()) as usize;
-    (index, whole)
+    (whole_index(start + whole), whole)
 }
 
-/// Edge `p → q` from its lower end to its upper, and the sign its part of
-/// the boundary sum takes going so; `None` for a level edge, which crosses
-/// no row and adds nothing.
+/// A whole number in `[0, 2^52)` as an index: the low bits of itself plus
+/// 2^52 (less than a saturating conversion costs).
 #[inline(always)]
-fn upwards(p: [f64; 2], q: [f64; 2]) -> Option<([f64; 2], [f64; 2], f64)> {
+fn whole_index(whole: f64) -> usize {
+    const TWO_52: f64 = (1u64 << 52) as f64;
+    (whole + TWO_52).to_bits().wrapping_sub(TWO_52.to_bits()) as usize
+}
+
+/// `x` in `[0, hi]` (`hi ≥ 0`), NaN as 0: comparisons, where `clamp` also
+/// tests its bounds.
+#[inline(always)]
+fn within(x: f64, hi: f64) -> f64 {
+    let x = if x > 0.0 { x } else { 0.0 };
+    if x < hi { x } else { hi }
+}
+
+/// An edge from its lower end to its upper, and the sign its part of the
+/// boundary sum takes going so.
+type Upwards = ([f64; 2], [f64; 2], f64);
+
+/// Edge `p → q` [`Upwards`]; `None` for a level edge, which crosses no row
+/// and adds nothing.
+#[inline(always)]
+fn upwards(p: [f64; 2], q: [f64; 2]) -> Option<Upwards> {
     if p[1] == q[1] {
         None
     } else if p[1] < q[1] {
@@ -485,9 +580,47 @@ mod tests {
             let (p, q) = ([on(p[0], 1), on(p[1], 2)], [on(q[0], 4), on(q[1], 8)]);
             let whole = Extent::WHOLE.within(SIDE);
             let (mut got, mut want) = ([0.0f64; 4], [0.0f64; 4]);
-            table.edge_inside(p, q, &mut got);
+            if let Some(edge) = upwards(p, q) {
+                table.edge_planned(edge, table.rows_crossed(edge), &mut got);
+            }
             table.edge::<false>(whole, p, q, &mut want);
             prop_assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "{:?} vs {:?}", got, want);
+        }
+
+        /// An edge within one column of texels, walked without a plan per
+        /// row, has the general walk's sums up to rounding; and it is taken
+        /// that way (on its column's borders too), an edge leaving the
+        /// column is not.
+        #[test]
+        fn the_walk_in_a_column_is_the_general_walk(
+            seed in any::<u64>(),
+            column in 0..SIDE,
+            across in prop::array::uniform2(0.0f64..=1.0),
+            ys in prop::array::uniform2(0.0f64..SIDE as f64),
+            snap in 0u8..16,
+            out in 1e-9f64..0.5,
+        ) {
+            let tex = texels(seed);
+            let table = RowIntegrals::new(&tex, SIDE);
+            let on = |v: f64, bit: u8| if snap & bit != 0 { v.round() } else { v };
+            let x = |t: f64| column as f64 + t;
+            let (p, q) = ([x(on(across[0], 1)), on(ys[0], 2)], [x(on(across[1], 4)), on(ys[1], 8)]);
+            let whole = Extent::WHOLE.within(SIDE);
+            let (mut got, mut want) = ([0.0f64; 4], [0.0f64; 4]);
+            table.edge_inside(p, q, &mut got);
+            table.edge::<false>(whole, p, q, &mut want);
+            for k in 0..4 {
+                prop_assert!((got[k] - want[k]).abs() <= 1e-12 * (1.0 + want[k].abs()), "{:?} vs {:?}", got, want);
+            }
+            if let Some(edge) = upwards(p, q) {
+                // On the border of two columns, an edge lies in the right one.
+                let on_right = p[0] == x(1.0) && q[0] == x(1.0) && column + 1 < SIDE;
+                let expected = column as f64 + if on_right { 1.0 } else { 0.0 };
+                prop_assert_eq!(table.column_of(edge), Some(expected));
+                // Past the column's right border by `out`, the edge is planned.
+                let beyond = upwards([x(0.5), p[1]], [x(1.0 + out), q[1]]).expect("not level");
+                prop_assert_eq!(table.column_of(beyond), None);
+            }
         }
 
         #[test]
