@@ -5,7 +5,10 @@
 #   benches/scripts/instructions.sh 'l1_hit_batch_of_256/box$' 'l1_hit_batch_of_256/gaussian$'
 #
 # Counts the instructions inside `batch::run` and divides by its calls times
-# the lookups per call (256 in every case of the bench). Needs valgrind.
+# the lookups per call (256 in every case of the bench); then again without
+# the one-off work of making tiles' row integrals and decoded texels (inside
+# `BatchTiles::integrate` and `TileCache::decode`), whose share depends on
+# how many batches callgrind ran. Needs valgrind.
 set -euo pipefail
 command -v valgrind >/dev/null || { echo "needs valgrind (apt-get install valgrind)" >&2; exit 1; }
 root=$(cd "$(dirname "$0")/../.." && pwd)
@@ -27,5 +30,10 @@ for case in "$@"; do
         echo "$case: no calls of batch::run found" >&2
         continue
     fi
-    awk -v c="$case" -v t="$total" -v n="$calls" 'BEGIN { printf "%s: %.0f instructions per lookup (%d batches)\n", c, t / (n * 256), n }'
+    # Inclusive costs of the one-off tables (callgrind_annotate's lines "N (P%)  file:function [binary]").
+    tables=$(callgrind_annotate --inclusive=yes "$work/out" 2>/dev/null |
+        { grep -E 'BatchTiles::integrate \[|TileCache::decode \[' || true; } |
+        awk '{ gsub(",", "", $1); n += $1 } END { print n + 0 }')
+    awk -v c="$case" -v t="$total" -v n="$calls" -v m="$tables" 'BEGIN {
+        printf "%s: %.0f instructions per lookup, %.0f without making tables (%d batches)\n", c, t / (n * 256), (t - m) / (n * 256), n }'
 done
