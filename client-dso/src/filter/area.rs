@@ -120,11 +120,13 @@ impl Lookup {
 /// The footprint at the level the box reads (never past the deepest).
 #[inline(always)]
 pub(super) fn own_level(fp: &Footprint, layout: &Pyramid) -> Footprint {
-    // Slices cover about 4 texels each at the footprint's level.
-    let mut extra = 0;
-    while extra < EXTRA_LEVELS && (fp.probes.max(1) * 4) << (2 * (extra + 1)) <= MAX_COVERED {
-        extra += 1;
-    }
+    // Slices cover about 4 texels each at the footprint's level. The texels
+    // covered grow with each extra level, so the levels that keep them
+    // within `MAX_COVERED` are counted rather than searched for (no loop).
+    let covered = u64::from(fp.probes.max(1)) * 4;
+    let extra = (1..=EXTRA_LEVELS)
+        .map(|e| u32::from(covered << (2 * e) <= u64::from(MAX_COVERED)))
+        .sum::<u32>();
     Footprint {
         level: fp.level.saturating_add(extra).min(layout.max_level()),
         ..*fp
@@ -182,13 +184,16 @@ fn axes(fp: &Footprint, layout: &Pyramid) -> ([f64; 2], [f64; 2], [f64; 2]) {
     let c = texels(layout, fp.level, fp.center);
     let mut a = texels(layout, fp.level, fp.major);
     let mut b = texels(layout, fp.level, fp.minor);
-    if length(a) < MIN_WIDTH {
+    let mut length_a = length(a);
+    if length_a < MIN_WIDTH {
+        // (Whose length is exactly `MIN_WIDTH`, a power of two.)
         a = [MIN_WIDTH, 0.0];
+        length_a = MIN_WIDTH;
     }
-    let width = cross(a, b) / length(a);
+    let width = cross(a, b) / length_a;
     if width.abs() < MIN_WIDTH {
         // Push the minor axis out across the major one.
-        let n = [-a[1] / length(a), a[0] / length(a)];
+        let n = [-a[1] / length_a, a[0] / length_a];
         let push = MIN_WIDTH - width.abs();
         let sign = if width < 0.0 { -1.0 } else { 1.0 };
         b = [b[0] + sign * push * n[0], b[1] + sign * push * n[1]];
@@ -750,6 +755,35 @@ mod tests {
             let want = by_slices(&fp, &pyramid, &source, &mut Scratch::default());
             for k in 0..4 {
                 prop_assert!((got[k] - want[k]).abs() < 2e-5, "{got:?} vs {want:?} ({fp:?})");
+            }
+        }
+    }
+
+    /// Three levels finer than the footprint up to 4 probes, two up to 16,
+    /// one up to 64 (as `MAX_COVERED` says), never past the deepest level.
+    #[test]
+    fn more_probes_read_fewer_extra_levels() {
+        let layout = world([WrapMode::Periodic, WrapMode::Clamp]);
+        let pyramid = Pyramid::new(layout);
+        let deepest = layout.max_level();
+        for probes in 0..=80u32 {
+            for level in [0, 2, deepest - 1, deepest] {
+                let fp = Footprint {
+                    probes,
+                    level,
+                    ..Footprint::isotropic([0.5, 0.5], level as f64)
+                };
+                let extra = match probes.max(1) {
+                    1..=4 => 3,
+                    5..=16 => 2,
+                    17..=64 => 1,
+                    _ => 0,
+                };
+                assert_eq!(
+                    own_level(&fp, &pyramid).level,
+                    (level + extra).min(deepest),
+                    "{probes} probes at level {level}"
+                );
             }
         }
     }

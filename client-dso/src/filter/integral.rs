@@ -117,14 +117,17 @@ impl RowIntegrals {
         let extent = extent.within(self.side);
         // The walk past the pixels only where it is asked for: its tests cost
         // the walk inside a tenth more instructions.
+        // Edge `k` ends at the next vertex, the last at the first (chosen,
+        // not taken modulo: an integer division per edge is a long wait).
         let n = verts.len();
+        let next = |k: usize| verts[if k + 1 < n { k + 1 } else { 0 }];
         if extent == Extent::WHOLE.within(self.side) {
-            for k in 0..n {
-                self.edge_inside(verts[k], verts[(k + 1) % n], &mut sum);
+            for (k, &p) in verts.iter().enumerate() {
+                self.edge_inside(p, next(k), &mut sum);
             }
         } else {
-            for k in 0..n {
-                self.edge::<true>(extent, verts[k], verts[(k + 1) % n], &mut sum);
+            for (k, &p) in verts.iter().enumerate() {
+                self.edge::<true>(extent, p, next(k), &mut sum);
             }
         }
         sum
@@ -258,7 +261,10 @@ impl RowIntegrals {
         let across = lo[0] - column;
         let mut acc = [0.0f64; 4];
         let mut bottom = rows.start as f64;
-        for row in table.chunks_exact(stride) {
+        // (Rows split off one by one: `chunks_exact` divides to count them.)
+        let mut rest = table;
+        while let Some((row, next)) = rest.split_at_checked(stride) {
+            rest = next;
             let top = bottom + 1.0;
             let y0 = if bottom > lo[1] { bottom } else { lo[1] };
             let y1 = if hi[1] <= top { hi[1] } else { top };
