@@ -17,7 +17,7 @@ use crate::filter::integral::RowIntegrals;
 use crate::filter::{Filter, Prepared, Scratch, Settings};
 use crate::footprint::{self, Footprint, Quad};
 use crate::pyramid::Pyramid;
-use crate::source::{self, Plan, Planner, TileSource};
+use crate::source::{self, Plan, PlanBounds, Planner, TileSource};
 
 mod hot;
 use hot::{Hot, HotTexels};
@@ -160,9 +160,9 @@ fn run_with(
         );
     }
     let mut hot: [Option<Hot>; hot::SLOTS] = [None; hot::SLOTS];
-    // The plan that made each hot tile hot (box lookups read a tile only
-    // when they are planned onto it).
-    let mut plans: [Option<Plan>; hot::SLOTS] = [None; hot::SLOTS];
+    // For box lookups, what the plan that made each hot tile hot holds (they
+    // read a tile only when they are planned onto it).
+    let mut plans: [Option<PlanBounds>; hot::SLOTS] = [None; hot::SLOTS];
     let mut planner = Planner::default();
     // Point, bilinear and trilinear lookups for linear output read a tile's
     // decoded texels once it has them; they are made once it has been read
@@ -201,10 +201,10 @@ fn run_with(
             let held = hot.map(|h| h.and_then(|h| tiles.hot(h, layout)));
             let mut planned: hot::Planned<'_> = [None; hot::SLOTS];
             if kind == hot::BOX {
-                for (p, (h, plan)) in planned.iter_mut().zip(hot.iter().zip(plans)) {
+                for (p, (h, bounds)) in planned.iter_mut().zip(hot.iter().zip(plans)) {
                     *p = h
-                        .zip(plan)
-                        .and_then(|(h, plan)| Some((plan, tiles.integrals_of(h)?)));
+                        .zip(bounds)
+                        .and_then(|(h, bounds)| Some((bounds, tiles.integrals_of(h)?)));
                 }
             }
             let run = match kind {
@@ -308,13 +308,19 @@ fn run_with(
                             hot[at + 1] = hot[at];
                             plans[at + 1] = plans[at];
                         }
+                        let origin = (ox - shift.0, oy - shift.1);
                         hot[at] = Some(Hot {
                             level,
-                            ox: ox - shift.0,
-                            oy: oy - shift.1,
+                            ox: origin.0,
+                            oy: origin.1,
                             entry,
                         });
-                        plans[at] = Some(plan);
+                        // (The planner found them when it made the plan.)
+                        plans[at] = if kind == Some(hot::BOX) {
+                            planner.bounds(level, plan)
+                        } else {
+                            None
+                        };
                     }
                 }
             }

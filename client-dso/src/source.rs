@@ -68,64 +68,99 @@ pub fn plan(layout: &Pyramid, level: u32, rect: TexelRect) -> Plan {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Planner {
     /// Per level parity (trilinear lookups alternate two levels): the level,
-    /// the level texel of the tile's first pixel (shifted into the period
-    /// last planned), and the plan.
-    last: [Option<(u32, i64, i64, Plan)>; 2],
+    /// the rectangles the last plan holds, and the plan.
+    last: [Option<(u32, PlanBounds, Plan)>; 2],
 }
 
 impl Planner {
     #[inline]
     pub fn plan(&mut self, layout: &Pyramid, level: u32, rect: TexelRect) -> Plan {
         let slot = &mut self.last[(level & 1) as usize];
-        if let Some((l, ox, oy, plan)) = *slot
+        if let Some((l, bounds, plan)) = *slot
             && l == level
-            && plan_holds(layout, level, rect, plan, (ox, oy))
+            && bounds.holds(rect)
         {
             return plan;
         }
         let made = plan(layout, level, rect);
         if let Plan::One { x, y, shift } = made {
             let (tx, ty) = layout.tile_origin(x, y);
-            *slot = Some((level, tx - shift.0, ty - shift.1, made));
+            let origin = (tx - shift.0, ty - shift.1);
+            *slot =
+                PlanBounds::new(layout, level, made, origin).map(|bounds| (level, bounds, made));
         }
         made
     }
+
+    /// What `plan`, of `level`, holds, if it is the last plan made there.
+    #[inline]
+    pub(crate) fn bounds(&self, level: u32, plan: Plan) -> Option<PlanBounds> {
+        let (l, bounds, last) = self.last[(level & 1) as usize]?;
+        (l == level && last == plan).then_some(bounds)
+    }
 }
 
-/// Whether [`plan`] makes `plan` for `rect` (of `level`), given where the
-/// tile's first pixel is in level texels, shifted as `plan` shifts them: the
-/// rectangle ends within the tile's pixels and starts in its interior.
-#[inline]
-pub(crate) fn plan_holds(
-    layout: &Pyramid,
-    level: u32,
-    rect: TexelRect,
-    plan: Plan,
-    (ox, oy): (i64, i64),
-) -> bool {
-    let side = layout.tile_side() as i64;
-    rect.x1 <= ox + side && rect.y1 <= oy + side && starts_inside(layout, level, rect, plan)
-}
-
-/// Whether `rect` starts in the interior of `plan`'s tile, inside the level,
-/// in the tile's period: then [`plan`] makes the same plan for it. (A
+/// The rectangles that [`plan`] plans as a plan of one tile, as bounds on
+/// their corners (found once for a tile, so that each rectangle costs a few
+/// comparisons): those that end within the tile's pixels and start in its
+/// interior, inside the level, in the tile's period, given where the tile's
+/// first pixel is in level texels, shifted as the plan shifts them. (A
 /// rectangle in a tile's gutter also lies in a neighbour; remembering the
 /// tile would make which one is read, and fetched, depend on the lookups
 /// before.)
-#[inline]
-fn starts_inside(layout: &Pyramid, level: u32, rect: TexelRect, plan: Plan) -> bool {
-    let Plan::One { x, y, shift } = plan else {
-        return false;
-    };
-    let t = layout.tile_size() as i64;
-    let size = layout.level_size(level);
-    let inside = |i: i64, tile: u64, shift: i64, n: u64| {
-        let start = tile as i64 * t;
-        let end = (start + t).min(n as i64);
-        i.checked_add(shift)
-            .is_some_and(|i| (start..end).contains(&i))
-    };
-    inside(rect.x0, x, shift.0, size.width) && inside(rect.y0, y, shift.1, size.height)
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct PlanBounds {
+    /// Where the first corner may be along each axis: `[lo, hi)`.
+    starts: [[i64; 2]; 2],
+    /// How far the far corner may reach along each axis (inclusive).
+    ends: [i64; 2],
+}
+
+impl PlanBounds {
+    /// `None` where `plan` is not of one tile (or, past the ends of `i64`,
+    /// where the rectangles are left to [`plan`]).
+    #[inline]
+    pub(crate) fn new(
+        layout: &Pyramid,
+        level: u32,
+        plan: Plan,
+        (ox, oy): (i64, i64),
+    ) -> Option<PlanBounds> {
+        let Plan::One { x, y, shift } = plan else {
+            return None;
+        };
+        let side = layout.tile_side() as i64;
+        let t = layout.tile_size() as i64;
+        let size = layout.level_size(level);
+        // Starts in the tile's interior, inside the level, in its period:
+        // `start <= i + shift < end`.
+        // (Tiles and levels are far smaller than `i64`; shifts, by whole
+        // periods, may not be.)
+        let interior = |tile: u64, shift: i64, n: u64| -> Option<[i64; 2]> {
+            let start = tile as i64 * t;
+            let end = (start + t).min(n as i64);
+            Some([start.checked_sub(shift)?, end.checked_sub(shift)?])
+        };
+        Some(PlanBounds {
+            starts: [
+                interior(x, shift.0, size.width)?,
+                interior(y, shift.1, size.height)?,
+            ],
+            ends: [ox.checked_add(side)?, oy.checked_add(side)?],
+        })
+    }
+
+    /// Whether the plan holds `rect`.
+    #[inline(always)]
+    pub(crate) fn holds(&self, rect: TexelRect) -> bool {
+        let [[x_lo, x_hi], [y_lo, y_hi]] = self.starts;
+        (rect.x1 <= self.ends[0])
+            & (rect.y1 <= self.ends[1])
+            & (x_lo <= rect.x0)
+            & (rect.x0 < x_hi)
+            & (y_lo <= rect.y0)
+            & (rect.y0 < y_hi)
+    }
 }
 
 /// Calls `f` with every tile `plan` would read for `rect`.
@@ -445,6 +480,45 @@ pub(crate) mod tests {
                 for i in rect.x0..rect.x1 {
                     prop_assert_eq!(window.texel(i, j), source.at(level, i, j));
                 }
+            }
+        }
+    }
+
+    proptest! {
+        /// A plan's bounds hold the rectangle it was made for (when it
+        /// starts inside the level and the tile's interior), and any
+        /// rectangle they hold is planned the same (so a lookup's tile never
+        /// depends on the lookups before it), near tile borders, gutters,
+        /// seams and the level's edges.
+        #[test]
+        fn plan_bounds_hold_what_plan_plans_the_same(
+            t in 4u32..40, g in 1u32..4, wu in 0usize..3, wv in 0usize..3, level in 0u32..3,
+            x0 in -20i64..120, y0 in -20i64..120, w in 1i64..6, h in 1i64..6,
+            dx in -8i64..8, dy in -8i64..8, dw in -2i64..3, dh in -2i64..3,
+        ) {
+            let layout = Layout::new(200.0, 100.0, t.max(g + 1), g, 4, [WRAPS[wu], WRAPS[wv]]).unwrap();
+            let pyramid = Pyramid::new(layout);
+            let rect = TexelRect { x0, y0, x1: x0 + w, y1: y0 + h };
+            let made = plan(&pyramid, level, rect);
+            let Plan::One { x, y, shift } = made else {
+                prop_assume!(false);
+                unreachable!()
+            };
+            let (tx, ty) = pyramid.tile_origin(x, y);
+            let origin = (tx - shift.0, ty - shift.1);
+            let bounds = PlanBounds::new(&pyramid, level, made, origin).expect("a plan of one tile");
+            // A rectangle starting inside the level, away from the tile's
+            // interior's ends, is held.
+            let size = pyramid.level_size(level);
+            let (tile, tx0, ty0) = (i64::from(layout.tile_size()), tx + i64::from(g), ty + i64::from(g));
+            let away = |v: i64, start: i64, n: u64| v > start && v < (start + tile - 1).min(n as i64 - 1);
+            if away(x0 + shift.0, tx0, size.width) && away(y0 + shift.1, ty0, size.height) {
+                prop_assert!(bounds.holds(rect), "{:?} of {:?}", rect, made);
+            }
+            let (x0, y0) = (x0 + dx, y0 + dy);
+            let near = TexelRect { x0, y0, x1: x0 + (w + dw).max(1), y1: y0 + (h + dh).max(1) };
+            if bounds.holds(near) {
+                prop_assert_eq!(plan(&pyramid, level, near), made, "{:?}", near);
             }
         }
     }

@@ -13,7 +13,7 @@ use crate::filter::integral::RowIntegrals;
 use crate::filter::round::{self, floor};
 use crate::filter::{self, Settings, area, bilinear, gaussian};
 use crate::footprint::{self, Footprint, Quad};
-use crate::source::{self, Plan};
+use crate::source::PlanBounds;
 use crate::wide::opaque_rgba;
 use vtex_proto::tiling::{Layout, TexelRect, WrapMode};
 
@@ -119,10 +119,10 @@ impl HotTexels<'_> {
 /// Hot tiles, two per level parity (see [`SLOTS`]).
 pub(super) type Held<'a> = [Option<HotTexels<'a>>; SLOTS];
 
-/// For box lookups, per slot of [`Held`]: the plan that made its tile hot
-/// and the tile's row integrals (kept apart: the other filters' lookups
-/// copy hot tiles, some per lookup).
-pub(super) type Planned<'a> = [Option<(Plan, &'a RowIntegrals)>; SLOTS];
+/// For box lookups, per slot of [`Held`]: the rectangles the plan that made
+/// its tile hot holds, and the tile's row integrals (kept apart: the other
+/// filters' lookups copy hot tiles, some per lookup).
+pub(super) type Planned<'a> = [Option<(PlanBounds, &'a RowIntegrals)>; SLOTS];
 
 /// Hot tiles kept: two per level parity (trilinear lookups alternate two
 /// levels), the last made hot first, since a grid across a tile border
@@ -960,8 +960,8 @@ fn box_filter(
     let (level, rect) = quad.reads();
     let Some((t, table)) = (0..2).find_map(|k| {
         let t = held(hot, level, k)?;
-        let (plan, table) = planned[(slot(level) + k) % SLOTS]?;
-        source::plan_holds(layout, level, rect, plan, (t.ox, t.oy)).then_some((t, table))
+        let (bounds, table) = planned[(slot(level) + k) % SLOTS]?;
+        bounds.holds(rect).then_some((t, table))
     }) else {
         return Step::Elsewhere;
     };
