@@ -56,6 +56,10 @@ impl Extent {
 #[derive(Debug)]
 pub struct RowIntegrals {
     side: usize,
+    /// `side`, and a row's corners `side + 1`, as floats (a conversion from
+    /// `usize` is several instructions, which the walk would repeat).
+    side_f64: f64,
+    stride_f64: f64,
     /// `F` at the corners: the row's texels summed from its start.
     sums: Box<[[f64; 4]]>,
     /// `G` at the corners.
@@ -91,6 +95,8 @@ impl RowIntegrals {
         integrals.resize(corners, [0.0; 4]);
         RowIntegrals {
             side,
+            side_f64: side as f64,
+            stride_f64: (side + 1) as f64,
             sums: sums.into_boxed_slice(),
             integrals: integrals.into_boxed_slice(),
         }
@@ -152,7 +158,7 @@ impl RowIntegrals {
     /// The pixel rows an edge inside the tile crosses.
     #[inline(always)]
     fn rows_crossed(&self, (lo, hi, _): Upwards) -> std::ops::Range<usize> {
-        let side = self.side as f64;
+        let side = self.side_f64;
         let first = floor(within(lo[1], side));
         let end = floor(within(hi[1], side)) + 1.0;
         whole_index(first)..whole_index(if end < side { end } else { side })
@@ -162,7 +168,7 @@ impl RowIntegrals {
     /// within, if it does (never for NaN).
     #[inline(always)]
     fn column_of(&self, (lo, hi, _): Upwards) -> Option<f64> {
-        let side = self.side as f64;
+        let side = self.side_f64;
         let (left, right) = if lo[0] <= hi[0] {
             (lo[0], hi[0])
         } else {
@@ -186,8 +192,6 @@ impl RowIntegrals {
         std::ops::Range { start: first, end }: std::ops::Range<usize>,
         sum: &mut [f64; 4],
     ) {
-        let side = self.side;
-        let stride = side + 1;
         let (sums, integrals) = (&self.sums[..], &self.integrals[..]);
         let dxdy = (hi[0] - lo[0]) / (hi[1] - lo[1]);
         // Where the edge is at height `y`: its ends exactly, as `edge` takes them.
@@ -198,24 +202,26 @@ impl RowIntegrals {
                 lo[0] + (y - lo[1]) * dxdy
             }
         };
-        let columns = [0.0, (side - 1) as f64];
+        let columns = [0.0, self.side_f64 - 1.0];
         let mut acc = [0.0f64; 4];
         let rows = end - first;
         let mut r0 = 0;
         let mut crossings = Crossings::<ROWS>::NONE;
         // Row `first + r0`'s index, and where it starts in `sums` and
         // `integrals`, counted along as numbers (whole, and exact).
-        let (mut bottom0, mut start0) = (first as f64, (first * stride) as f64);
+        let bottom_first = first as f64;
+        let (mut bottom0, mut start0) = (bottom_first, bottom_first * self.stride_f64);
+        let offsets: [f64; ROWS] = std::array::from_fn(|k| k as f64 * self.stride_f64);
         while r0 < rows {
             // Where the edge crosses each row (from `first + r0`, side by side).
-            for k in 0..ROWS {
+            for (k, offset) in offsets.iter().enumerate() {
                 // (`bottom0 + k`: the row's index, exactly.)
                 let bottom = bottom0 + k as f64;
                 let y0 = if bottom > lo[1] { bottom } else { lo[1] };
                 let top = bottom + 1.0;
                 let y1 = if hi[1] <= top { hi[1] } else { top };
                 let (x0, x1) = (x_at(y0, lo), x_at(y1, hi));
-                let start = start0 + (k * stride) as f64;
+                let start = start0 + offset;
                 crossings.set::<false>(k, start, (x0, x1, y1 - y0), columns);
             }
             let n = (rows - r0).min(ROWS);
@@ -227,7 +233,7 @@ impl RowIntegrals {
             }
             r0 += ROWS;
             bottom0 += ROWS as f64;
-            start0 += (ROWS * stride) as f64;
+            start0 += ROWS as f64 * self.stride_f64;
         }
         for k in 0..4 {
             sum[k] += sign * acc[k];
