@@ -233,7 +233,7 @@ fn run_with(
             }
         }
         let transparent = if isotropic {
-            lanes.common[index] && hot::transparent(texture, lanes.center[index], lanes.lod[index])
+            lanes.common[index] && hot::transparent(texture, lanes.center(index), lanes.lod[index])
         } else {
             kind == Some(hot::GAUSSIAN)
                 && lanes
@@ -268,7 +268,7 @@ fn run_with(
         }
         let (q, out) = (&quads[index], &mut out[index]);
         let fp = if isotropic && lanes.common[index] {
-            Some(Footprint::isotropic(lanes.center[index], lanes.lod[index]))
+            Some(Footprint::isotropic(lanes.center(index), lanes.lod[index]))
         } else if kind == Some(hot::BOX) && lanes.common[index] {
             Some(lanes.boxes[index])
         } else {
@@ -357,8 +357,11 @@ fn run_with(
 /// lookups side by side (kept between batches: no allocation once warm).
 #[derive(Debug, Default)]
 pub(crate) struct Lanes {
-    /// Point, bilinear, trilinear: [`footprint::centers_and_lods`].
-    pub center: Vec<[f64; 2]>,
+    /// Point, bilinear, trilinear: [`footprint::centers_and_lods`], the
+    /// centres axis by axis (the blocks that read them are loops over one
+    /// axis of several lanes).
+    pub u: Vec<f64>,
+    pub v: Vec<f64>,
     pub lod: Vec<f64>,
     /// Whether a lookup's footprint is common (point, bilinear, trilinear
     /// and box).
@@ -371,6 +374,12 @@ pub(crate) struct Lanes {
 }
 
 impl Lanes {
+    /// The centre of lookup `k` (point, bilinear, trilinear).
+    #[inline(always)]
+    pub fn center(&self, k: usize) -> [f64; 2] {
+        [self.u[k], self.v[k]]
+    }
+
     #[inline(always)]
     fn compute(&mut self, quads: &[Quad], texture: &Texture, settings: &Settings) {
         let layout = &texture.pyramid;
@@ -394,7 +403,8 @@ impl Lanes {
                 .compute(quads, level0, layout, max_anisotropy, settings.width);
         }
         let n = quads.len();
-        self.center.resize(n, [0.0; 2]);
+        self.u.resize(n, 0.0);
+        self.v.resize(n, 0.0);
         self.lod.resize(n, 0.0);
         self.common.resize(n, false);
         footprint::centers_and_lods(
@@ -403,7 +413,7 @@ impl Lanes {
             layout.max_level(),
             settings.width,
             footprint::center_bounds(layout.layout().wrap()),
-            (&mut self.center, &mut self.lod, &mut self.common),
+            (&mut self.u, &mut self.v, &mut self.lod, &mut self.common),
         );
     }
 }

@@ -406,16 +406,21 @@ pub(crate) fn centers_and_lods(
     max_level: u32,
     width: f64,
     bounds: [[f64; 2]; 2],
-    out: (&mut [[f64; 2]], &mut [f64], &mut [bool]),
+    out: (&mut [f64], &mut [f64], &mut [f64], &mut [bool]),
 ) {
     let width = usable_width(width);
     let max_level = max_level as f64;
-    let (centers, lods, commons) = out;
-    let lanes = centers
-        .iter_mut()
-        .zip(lods.iter_mut())
-        .zip(commons.iter_mut());
-    for (q, ((center, lod), is_common)) in quads.iter().zip(lanes) {
+    let (us, vs, lods, commons) = out;
+    // Indexed, over slices of one length: no bounds check in the loop, which
+    // the compiler then makes vector instructions (a zip of five it left
+    // scalar).
+    let n = quads.len().min(us.len()).min(vs.len());
+    let n = n.min(lods.len()).min(commons.len());
+    let (quads, us, vs) = (&quads[..n], &mut us[..n], &mut vs[..n]);
+    let (lods, commons) = (&mut lods[..n], &mut commons[..n]);
+    for k in 0..n {
+        let (q, u, v) = (&quads[k], &mut us[k], &mut vs[k]);
+        let (lod, is_common) = (&mut lods[k], &mut commons[k]);
         let (
             Scaled {
                 center: c, la, lb, ..
@@ -424,13 +429,27 @@ pub(crate) fn centers_and_lods(
         ) = lane_axes(q, level0_texels, width);
         let major = if la >= lb { la } else { lb };
         let common = bounded & (f64::MIN_POSITIVE..=f64::MAX).contains(&major);
-        *center = [
-            c[0].clamp(bounds[0][0], bounds[0][1]),
-            c[1].clamp(bounds[1][0], bounds[1][1]),
-        ];
-        *lod = lod_of_squared(major, max_level);
+        *u = clamp(c[0], bounds[0]);
+        *v = clamp(c[1], bounds[1]);
+        // The squared length for now: see below.
+        *lod = major;
         *is_common = common;
     }
+    // The lods in a loop of their own. Its square root's latency then
+    // overlaps the next lanes' (in the loop above, whose lanes take more
+    // instructions than the processor looks ahead, it did not).
+    for lod in lods.iter_mut() {
+        *lod = lod_of_squared(*lod, max_level);
+    }
+}
+
+/// `x.clamp(low, high)`, without its check that `low <= high` (which,
+/// between one lane's two stores, keeps the compiler from making vectors of
+/// [`centers_and_lods`]); for bounds out of order, `high`.
+#[inline(always)]
+fn clamp(x: f64, [low, high]: [f64; 2]) -> f64 {
+    let x = if x < low { low } else { x };
+    if x > high { high } else { x }
 }
 
 /// [`lod`] of the root of `squared` (a positive normal number), whose

@@ -93,6 +93,18 @@ pub(crate) fn opaque_rgba(c: &[[f32; 8]; 3], out: &mut [[f32; 4]; 8]) {
 #[derive(Clone, Copy)]
 pub(crate) struct Isa(#[cfg(target_arch = "x86_64")] Option<pulp::x86::V3>);
 
+impl Isa {
+    /// Whether these are the AVX2 instructions. (A loop under `if
+    /// isa.is_wide()` is compiled knowing which they are: it asks no more.)
+    #[inline(always)]
+    pub(crate) fn is_wide(self) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        return self.0.is_some();
+        #[cfg(not(target_arch = "x86_64"))]
+        false
+    }
+}
+
 /// [`Isa`], inside [`vectorized`].
 #[inline(always)]
 pub(crate) fn isa() -> Isa {
@@ -158,6 +170,124 @@ pub(crate) fn finish_linear(isa: Isa, v: [f32; 4]) -> [f32; 4] {
     let a = crate::colour::bound(v[3], 1.0);
     let c = |x: f32| crate::colour::bound(x, a);
     [c(v[0]), c(v[1]), c(v[2]), a]
+}
+
+/// Where eight lanes read `n x n` texels (`n` 1 or 2) of one tile, from
+/// texel coordinates `x = u · scale[0] − offset`, `y = v · scale[1] −
+/// offset` of its level (see [`place_block`]).
+pub(crate) struct Placed {
+    /// `x − floor(x)` and `y − floor(y)`, per lane.
+    pub fx: [f32; 8],
+    pub fy: [f32; 8],
+    /// The byte offset in the tile of texel `(floor(x), floor(y))` (RGBA8,
+    /// rows of `side` pixels), per lane; meaningless where not `inside`.
+    pub at: [usize; 8],
+    /// Whether `floor` is exact in every lane (`|x|` and `|y|` below
+    /// [`round::EXACT_BELOW`](crate::filter::round::EXACT_BELOW)): else the
+    /// other fields mean nothing.
+    pub exact: bool,
+    /// Whether every lane's texels lie in the tile, whose first pixel is
+    /// texel `origin` (integers).
+    pub inside: bool,
+}
+
+/// [`Placed`] of eight lanes whose centres are `u` and `v` (texture units),
+/// for a tile of `side` pixels a side at a level of `scale` texels per unit.
+/// With AVX2, four lanes an instruction (the compiler's own vectors of this
+/// loop paired each lane's two axes, and shuffled: 25 instructions a lane,
+/// here 8). Inside [`vectorized`]; the loop is the reference.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn place_block(
+    isa: Isa,
+    u: &[f64; 8],
+    v: &[f64; 8],
+    scale: [f64; 2],
+    offset: f64,
+    origin: [f64; 2],
+    side: f64,
+    n: f64,
+) -> Placed {
+    use crate::filter::round::{EXACT_BELOW, floor};
+    let limit = side - (n - 1.0);
+    #[cfg(target_arch = "x86_64")]
+    if let Some(simd) = isa.0 {
+        use std::arch::x86_64::{__m128, __m256d, __m256i, _CMP_GE_OQ, _CMP_LT_OQ};
+        let (avx, avx2) = (simd.avx, simd.avx2);
+        let set = |x: f64| avx._mm256_set1_pd(x);
+        let (off, below, zero, two_52) = (set(offset), set(EXACT_BELOW), set(0.0), set(TWO_52));
+        let (lim, width) = (set(limit), set(side));
+        let abs = |x: __m256d| avx._mm256_andnot_pd(set(-0.0), x);
+        let lt = |a: __m256d, b: __m256d| avx._mm256_cmp_pd::<_CMP_LT_OQ>(a, b);
+        let ge = |a: __m256d, b: __m256d| avx._mm256_cmp_pd::<_CMP_GE_OQ>(a, b);
+        let and = |a: __m256d, b: __m256d| avx._mm256_and_pd(a, b);
+        let (mut fx, mut fy) = ([0.0f32; 8], [0.0f32; 8]);
+        let mut at = [0usize; 8];
+        let (mut exact, mut inside) = (0xf, 0xf);
+        for h in 0..2 {
+            let half = |a: &[f64; 8]| -> __m256d {
+                pulp::cast([a[4 * h], a[4 * h + 1], a[4 * h + 2], a[4 * h + 3]])
+            };
+            let x = avx._mm256_sub_pd(avx._mm256_mul_pd(half(u), set(scale[0])), off);
+            let y = avx._mm256_sub_pd(avx._mm256_mul_pd(half(v), set(scale[1])), off);
+            let (i, j) = (avx._mm256_floor_pd(x), avx._mm256_floor_pd(y));
+            exact &= avx._mm256_movemask_pd(and(lt(abs(x), below), lt(abs(y), below)));
+            let fx4: __m128 = avx._mm256_cvtpd_ps(avx._mm256_sub_pd(x, i));
+            let fy4: __m128 = avx._mm256_cvtpd_ps(avx._mm256_sub_pd(y, j));
+            let du = avx._mm256_sub_pd(i, set(origin[0]));
+            let dv = avx._mm256_sub_pd(j, set(origin[1]));
+            let held = and(
+                and(ge(du, zero), lt(du, lim)),
+                and(ge(dv, zero), lt(dv, lim)),
+            );
+            inside &= avx._mm256_movemask_pd(held);
+            // `texel_offset`, four at once.
+            let texel =
+                avx._mm256_add_pd(avx._mm256_add_pd(avx._mm256_mul_pd(dv, width), du), two_52);
+            let bits: __m256i = avx._mm256_castpd_si256(texel);
+            let low = avx2._mm256_sub_epi64(bits, avx._mm256_set1_epi64x(TWO_52.to_bits() as i64));
+            let four: [u64; 4] = pulp::cast(avx2._mm256_slli_epi64::<2>(low));
+            let (f, g): ([f32; 4], [f32; 4]) = (pulp::cast(fx4), pulp::cast(fy4));
+            for k in 0..4 {
+                (fx[4 * h + k], fy[4 * h + k], at[4 * h + k]) = (f[k], g[k], four[k] as usize);
+            }
+        }
+        return Placed {
+            fx,
+            fy,
+            at,
+            exact: exact == 0xf,
+            inside: inside == 0xf,
+        };
+    }
+    let mut placed = Placed {
+        fx: [0.0; 8],
+        fy: [0.0; 8],
+        at: [0; 8],
+        exact: true,
+        inside: true,
+    };
+    for k in 0..8 {
+        let (x, y) = (u[k] * scale[0] - offset, v[k] * scale[1] - offset);
+        let (i, j) = (floor(x), floor(y));
+        placed.exact &= (x.abs() < EXACT_BELOW) & (y.abs() < EXACT_BELOW);
+        placed.fx[k] = (x - i) as f32;
+        placed.fy[k] = (y - j) as f32;
+        let (du, dv) = (i - origin[0], j - origin[1]);
+        placed.inside &= (du >= 0.0) & (du < limit) & (dv >= 0.0) & (dv < limit);
+        placed.at[k] = texel_offset(dv * side + du);
+    }
+    placed
+}
+
+const TWO_52: f64 = (1u64 << 52) as f64;
+
+/// The byte offset of texel `texel` (an integer, of a tile's RGBA8 pixels;
+/// below 2^52 where it means anything). An integer below 2^52 is the low
+/// bits of itself plus 2^52: no saturating conversion.
+#[inline(always)]
+pub(crate) fn texel_offset(texel: f64) -> usize {
+    ((texel + TWO_52).to_bits().wrapping_sub(TWO_52.to_bits()) as usize).wrapping_mul(4)
 }
 
 #[cfg(test)]
@@ -245,6 +375,112 @@ mod tests {
             prop_assert_eq!(bits(vectorized(|| finish_linear(isa(), p))), bits(crate::colour::finish(p, crate::colour::Output::Linear)));
             BASELINE.set(false);
         }
+    }
+
+    /// Texture coordinates of eight lanes for a tile of `side` pixels whose
+    /// first is `origin`, read `n x n` texels at a time: all inside it, or
+    /// all but one, which lies on either side of one of its borders, or is
+    /// NaN, infinite, −0, huge or any float.
+    fn coordinates(
+        origin: f64,
+        side: f64,
+        n: f64,
+        (scale, offset): (f64, f64),
+    ) -> impl Strategy<Value = [f64; 8]> {
+        let limit = side - (n - 1.0);
+        let to_u = move |texel: f64| (texel + offset) / scale;
+        let inside = (origin..origin + limit).prop_map(to_u);
+        let edges = vec![-1.0, 0.0, limit - 1.0, limit];
+        let border =
+            (prop::sample::select(edges), 0.0f64..1.0).prop_map(move |(k, f)| to_u(origin + k + f));
+        let special = [
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            -0.0,
+            0.0,
+            1e300,
+            -3e15,
+        ];
+        let odd = prop_oneof![
+            4 => border,
+            1 => prop::sample::select(special.to_vec()),
+            1 => prop::num::f64::ANY,
+        ];
+        (
+            prop::array::uniform8(inside),
+            0usize..8,
+            odd,
+            prop::bool::ANY,
+        )
+            .prop_map(|(mut lanes, k, odd, replace)| {
+                if replace {
+                    lanes[k] = odd;
+                }
+                lanes
+            })
+    }
+
+    type Placement = ([f64; 8], [f64; 8], [f64; 2], f64, [f64; 2], f64, f64);
+
+    fn placements() -> impl Strategy<Value = Placement> {
+        let tile = (2u32..300, -700i64..700, -700i64..700);
+        (tile, 0.5f64..5000.0, 0.5f64..5000.0, prop::bool::ANY).prop_flat_map(
+            |((side, ou, ov), su, sv, bilinear)| {
+                let (side, origin) = (side as f64, [ou as f64, ov as f64]);
+                let (offset, n) = if bilinear { (0.5, 2.0) } else { (0.0, 1.0) };
+                (
+                    coordinates(origin[0], side, n, (su, offset)),
+                    coordinates(origin[1], side, n, (sv, offset)),
+                )
+                    .prop_map(move |(u, v)| (u, v, [su, sv], offset, origin, side, n))
+            },
+        )
+    }
+
+    proptest! {
+        /// `place_block` in the AVX2 build is the loop's: the same flags;
+        /// where `exact`, the same fractions (as numbers: its `floor` may
+        /// give −0 where the loop's gives +0, and the bilinear weights are
+        /// the same either way); where also `inside`, the same offsets.
+        #[test]
+        fn place_block_is_the_loop((u, v, scale, offset, origin, side, n) in placements()) {
+            let (wide, plain) = both(|isa| place_block(isa, &u, &v, scale, offset, origin, side, n));
+            prop_assert_eq!(wide.exact, plain.exact);
+            if plain.exact {
+                prop_assert_eq!(wide.fx, plain.fx);
+                prop_assert_eq!(wide.fy, plain.fy);
+                prop_assert_eq!(wide.inside, plain.inside);
+                if plain.inside {
+                    prop_assert_eq!(wide.at, plain.at);
+                }
+            }
+        }
+    }
+
+    /// The reference's flags and offsets, for one lane inside a tile and
+    /// one past its last column.
+    #[test]
+    fn place_block_finds_texels_and_borders() {
+        // Level 0 of 1024 texels a unit; a tile of 10 pixels whose first is
+        // texel (20, 30); bilinear lookups (offset 0.5, 2 x 2 texels).
+        let (scale, origin, side) = ([1024.0; 2], [20.0, 30.0], 10.0);
+        let at = |texel: f64| (texel + 0.5 + 0.25) / 1024.0;
+        let mut u = [at(20.0); 8];
+        let v = [at(31.0); 8];
+        u[3] = at(28.0);
+        BASELINE.set(true);
+        let inside = vectorized(|| place_block(isa(), &u, &v, scale, 0.5, origin, side, 2.0));
+        assert!(inside.exact && inside.inside);
+        // Row 1 of the tile (10 pixels a side), columns 0 and 8.
+        assert_eq!(inside.at[0], 10 * 4);
+        assert_eq!(inside.at[3], (10 + 8) * 4);
+        assert_eq!(inside.fx[0], 0.25);
+        // Texels 29 and 30: the second is past the tile's last column.
+        u[3] = at(29.0);
+        let past = vectorized(|| place_block(isa(), &u, &v, scale, 0.5, origin, side, 2.0));
+        BASELINE.set(false);
+        assert!(past.exact && !past.inside);
     }
 
     /// The wide build is the one taken where the CPU has its instructions

@@ -54,8 +54,6 @@ pub(super) struct HotTexels<'a> {
     pub decoded: Option<&'a [[f32; 4]]>,
 }
 
-const TWO_52: f64 = (1u64 << 52) as f64;
-
 /// Magnitudes below which [`floor`] is exact.
 const FLOOR_LIMIT: f64 = round::EXACT_BELOW;
 
@@ -85,12 +83,10 @@ impl HotTexels<'_> {
         let limit = self.side_f64 - (n - 1.0);
         let d = [f[0] - self.origin[0], f[1] - self.origin[1]];
         let inside = (d[0] >= 0.0) & (d[0] < limit) & (d[1] >= 0.0) & (d[1] < limit);
-        // An integer below 2^52 is the low bits of itself plus 2^52 (no
-        // saturating conversion).
-        let texel = d[1] * self.side_f64 + d[0];
-        let at =
-            ((texel + TWO_52).to_bits().wrapping_sub(TWO_52.to_bits()) as usize).wrapping_mul(4);
-        (inside, at)
+        (
+            inside,
+            crate::wide::texel_offset(d[1] * self.side_f64 + d[0]),
+        )
     }
 }
 
@@ -235,7 +231,7 @@ pub(super) fn reads<const KIND: u8>(
         return Some([Some((level, rect)), None]);
     }
     let (center, lod) = if lanes.common[index] {
-        (lanes.center[index], lanes.lod[index])
+        (lanes.center(index), lanes.lod[index])
     } else {
         footprint::center_and_lod(quad, texture.level0, layout.max_level(), settings.width)?
     };
@@ -359,8 +355,9 @@ fn run_in<const KIND: u8>(
         }
         return (quads.len(), nonfinite);
     }
-    let (center, lod, common) = (
-        &lanes.center[from..],
+    let (u, v, lod, common) = (
+        &lanes.u[from..],
+        &lanes.v[from..],
         &lanes.lod[from..],
         &lanes.common[from..],
     );
@@ -369,18 +366,19 @@ fn run_in<const KIND: u8>(
         // A whole block side by side when it can be; else its lookups one
         // by one, until one's texels lie elsewhere.
         let end = done + BLOCK;
-        if let (Some(c), Some(l), Some(k), Some(o)) = (
-            center[done..].first_chunk(),
+        if let (Some(u), Some(v), Some(l), Some(k), Some(o)) = (
+            u[done..].first_chunk(),
+            v[done..].first_chunk(),
             lod[done..].first_chunk(),
             common[done..].first_chunk(),
             out[done..].first_chunk_mut::<BLOCK>(),
-        ) && isotropic_block::<KIND>(hot, settings.output, c, l, k, o)
+        ) && isotropic_block::<KIND>(hot, settings.output, Centers { u, v }, l, k, o)
         {
             done = end;
             continue;
         }
         for at in done..end.min(quads.len()) {
-            let lane = (center[at], lod[at], common[at]);
+            let lane = ([u[at], v[at]], lod[at], common[at]);
             let step = isotropic::<KIND>(hot, texture, settings, &quads[at], lane);
             if let Some(done) = record(at, step, &mut out[at]) {
                 return (done, nonfinite);
@@ -394,6 +392,13 @@ fn run_in<const KIND: u8>(
 /// Lookups filtered side by side by [`isotropic_block`].
 const BLOCK: usize = 8;
 
+/// The centres of [`BLOCK`] lookups, axis by axis (as [`Lanes`] keeps them).
+#[derive(Clone, Copy)]
+struct Centers<'c> {
+    u: &'c [f64; BLOCK],
+    v: &'c [f64; BLOCK],
+}
+
 /// [`lookup`] and [`finish`] of [`BLOCK`] point, bilinear or trilinear lookups at
 /// once, when every one is `common` and reads the same level (the same
 /// pair), from hot tiles: each stage a loop over the lookups, which the
@@ -403,7 +408,7 @@ const BLOCK: usize = 8;
 fn isotropic_block<const KIND: u8>(
     hot: &Held<'_>,
     output: Output,
-    center: &[[f64; 2]; BLOCK],
+    center: Centers<'_>,
     lod: &[f64; BLOCK],
     common: &[bool; BLOCK],
     out: &mut [[f32; 4]; BLOCK],
@@ -472,7 +477,7 @@ fn isotropic_block<const KIND: u8>(
 fn decoded_block<const KIND: u8>(
     hot: &Held<'_>,
     level: u32,
-    center: &[[f64; 2]; BLOCK],
+    center: Centers<'_>,
     lod: &[f64; BLOCK],
     out: &mut [[f32; 4]; BLOCK],
 ) -> bool {
@@ -514,20 +519,46 @@ fn decoded_block<const KIND: u8>(
             let Some(fine) = read(level + 1) else {
                 return false;
             };
-            for (k, out) in out.iter_mut().enumerate() {
-                let value = match weight[k] > 0.0 {
-                    true => crate::wide::mix(isa, coarse[k], fine[k], weight[k]),
-                    false => coarse[k],
-                };
-                *out = crate::wide::finish_linear(isa, value);
-            }
+            finish_decoded(isa, &coarse, Some((&fine, &weight)), out);
             return true;
         }
     }
-    for (out, value) in out.iter_mut().zip(coarse) {
-        *out = crate::wide::finish_linear(isa, value);
-    }
+    finish_decoded(isa, &coarse, None, out);
     true
+}
+
+/// [`decoded_block`]'s values finished for linear output into `out`: each
+/// lane's `coarse` value, or where `finer` gives a positive weight, its
+/// [`filter::mix`] with the finer level's. (The same loop twice, so that
+/// neither asks per lane which instructions it has.)
+#[inline(always)]
+fn finish_decoded(
+    isa: crate::wide::Isa,
+    coarse: &[[f32; 4]; BLOCK],
+    finer: Option<(&[[f32; 4]; BLOCK], &[f32; BLOCK])>,
+    out: &mut [[f32; 4]; BLOCK],
+) {
+    #[inline(always)]
+    fn each(
+        isa: crate::wide::Isa,
+        coarse: &[[f32; 4]; BLOCK],
+        finer: Option<(&[[f32; 4]; BLOCK], &[f32; BLOCK])>,
+        out: &mut [[f32; 4]; BLOCK],
+    ) {
+        for (k, out) in out.iter_mut().enumerate() {
+            let value = match finer {
+                Some((fine, weight)) if weight[k] > 0.0 => {
+                    crate::wide::mix(isa, coarse[k], fine[k], weight[k])
+                }
+                _ => coarse[k],
+            };
+            *out = crate::wide::finish_linear(isa, value);
+        }
+    }
+    match isa.is_wide() {
+        true => each(isa, coarse, finer, out),
+        false => each(isa, coarse, finer, out),
+    }
 }
 
 /// The values (before [`finish`]) of [`BLOCK`] lookups [`locate_block`]
@@ -539,31 +570,56 @@ fn decoded_values<const N: usize>(
     l: &Located<'_, '_>,
     isa: crate::wide::Isa,
 ) -> Option<[[f32; 4]; BLOCK]> {
-    let read = |decoded: &[[f32; 4]], side: usize, k: usize| -> Option<[f32; 4]> {
-        let at = l.at[k] / 4;
-        if N == 1 {
-            return decoded.get(at).copied();
-        }
-        // Both rows in one slice: one bounds check.
-        let rows = decoded.get(at..at + side + 2)?;
-        let (top, bottom) = (rows.first_chunk::<2>()?, rows.last_chunk::<2>()?);
-        let texels = [&top[0], &top[1], &bottom[0], &bottom[1]];
-        Some(crate::wide::bilerp(isa, texels, l.fx[k], l.fy[k]))
-    };
     let mut values = [[0.0f32; 4]; BLOCK];
     if l.single {
-        // One tile: its table found once.
-        let (decoded, side) = (l.tiles[0].decoded?, l.tiles[0].side);
-        for (k, value) in values.iter_mut().enumerate() {
-            *value = read(decoded, side, k)?;
+        // One tile: its table found once, and the instructions asked once
+        // (the same loop twice, so that neither asks per lane).
+        let (decoded, side) = (l.first.decoded?, l.first.side);
+        #[inline(always)]
+        fn all<const N: usize>(
+            l: &Located<'_, '_>,
+            (decoded, side): (&[[f32; 4]], usize),
+            isa: crate::wide::Isa,
+            values: &mut [[f32; 4]; BLOCK],
+        ) -> Option<()> {
+            for (k, value) in values.iter_mut().enumerate() {
+                *value = decoded_value::<N>(l, k, decoded, side, isa)?;
+            }
+            Some(())
+        }
+        match isa.is_wide() {
+            true => all::<N>(l, (decoded, side), isa, &mut values)?,
+            false => all::<N>(l, (decoded, side), isa, &mut values)?,
         }
     } else {
         for (k, value) in values.iter_mut().enumerate() {
-            let t = l.tiles[k];
-            *value = read(t.decoded?, t.side, k)?;
+            let t = l.tile(k);
+            *value = decoded_value::<N>(l, k, t.decoded?, t.side, isa)?;
         }
     }
     Some(values)
+}
+
+/// Lane `k` of [`decoded_values`], from `decoded`, a tile's texels of
+/// `side` pixels a side. A lane's texel index fits u32 (tiles are under
+/// 2^14 pixels a side), and both rows of its 2 x 2 lie in one slice of
+/// `side + 2` texels: one bounds check, which cannot overflow.
+#[inline(always)]
+fn decoded_value<const N: usize>(
+    l: &Located<'_, '_>,
+    k: usize,
+    decoded: &[[f32; 4]],
+    side: usize,
+    isa: crate::wide::Isa,
+) -> Option<[f32; 4]> {
+    let at = (l.at[k] / 4) as u32 as usize;
+    if N == 1 {
+        return decoded.get(at).copied();
+    }
+    let rows = decoded.get(at..at + (side as u32 as usize + 2))?;
+    let (top, bottom) = (rows.first_chunk::<2>()?, rows.last_chunk::<2>()?);
+    let texels = [&top[0], &top[1], &bottom[0], &bottom[1]];
+    Some(crate::wide::bilerp(isa, texels, l.fx[k], l.fy[k]))
 }
 
 /// [`filter::mix`] of the coarser and finer level's values by `weight` (the
@@ -606,12 +662,27 @@ fn trilinear_finish(
 /// and [`read_bilinear`] pick), the byte of its first texel there, and the
 /// fractional parts.
 struct Located<'h, 'a> {
-    /// Whether every lane's tile is the first (`tiles[0]`).
+    /// Whether every lane's tile is the first.
     single: bool,
-    tiles: [&'h HotTexels<'a>; BLOCK],
+    first: &'h HotTexels<'a>,
+    /// The level's second hot tile, where a lane's is (else the first).
+    second: &'h HotTexels<'a>,
+    /// Whether lane `k`'s tile is `second`.
+    in_second: [bool; BLOCK],
     at: [usize; BLOCK],
     fx: [f32; BLOCK],
     fy: [f32; BLOCK],
+}
+
+impl<'h, 'a> Located<'h, 'a> {
+    /// Lane `k`'s tile.
+    #[inline(always)]
+    fn tile(&self, k: usize) -> &'h HotTexels<'a> {
+        match self.in_second[k] {
+            true => self.second,
+            false => self.first,
+        }
+    }
 }
 
 /// [`HotTexels::locate`] of [`BLOCK`] lookups side by side, handed to
@@ -620,56 +691,60 @@ struct Located<'h, 'a> {
 fn locate_block<'h, 'a, R>(
     hot: &'h Held<'a>,
     level: u32,
-    center: &[[f64; 2]; BLOCK],
+    center: Centers<'_>,
     (offset, n): (f64, f64),
     read: impl FnOnce(&Located<'h, 'a>) -> Option<R>,
 ) -> Option<R> {
     let first = held(hot, level, 0)?;
-    let mut f = [[0.0f64; 2]; BLOCK];
-    let (mut fx, mut fy) = ([0.0f32; BLOCK], [0.0f32; BLOCK]);
-    let mut exact = true;
-    for k in 0..BLOCK {
-        let xy = [
-            center[k][0] * first.scale[0] - offset,
-            center[k][1] * first.scale[1] - offset,
-        ];
-        f[k] = [floor(xy[0]), floor(xy[1])];
-        exact &= (xy[0].abs() < FLOOR_LIMIT) & (xy[1].abs() < FLOOR_LIMIT);
-        fx[k] = (xy[0] - f[k][0]) as f32;
-        fy[k] = (xy[1] - f[k][1]) as f32;
-    }
-    if !exact {
+    let isa = crate::wide::isa();
+    let (u, v) = (center.u, center.v);
+    let placed = crate::wide::place_block(
+        isa,
+        u,
+        v,
+        first.scale,
+        offset,
+        first.origin,
+        first.side_f64,
+        n,
+    );
+    if !placed.exact {
         return None;
     }
-    let place = |t: &HotTexels<'_>, k: usize| t.place(f[k], n);
-    let mut at = [0usize; BLOCK];
-    let mut in_first = [false; BLOCK];
-    for k in 0..BLOCK {
-        (in_first[k], at[k]) = place(first, k);
-    }
-    let mut tiles = [first; BLOCK];
-    let single = !in_first.contains(&false);
+    let crate::wide::Placed {
+        fx, fy, at, inside, ..
+    } = placed;
+    let single = inside;
+    // (Only where a lane lies in the other tile.)
+    let place = |t: &HotTexels<'_>, k: usize| {
+        let (x, y) = (u[k] * t.scale[0] - offset, v[k] * t.scale[1] - offset);
+        t.place([floor(x), floor(y)], n)
+    };
+    let mut located = Located {
+        single,
+        first,
+        second: first,
+        in_second: [false; BLOCK],
+        at,
+        fx,
+        fy,
+    };
     if !single {
         // Across a tile border: the lanes outside the first tile from the
         // second, as they would be one by one.
         let second = held(hot, level, 1)?;
+        located.second = second;
         for k in 0..BLOCK {
-            if !in_first[k] {
+            if !place(first, k).0 {
                 let (inside, other) = place(second, k);
                 if !inside {
                     return None;
                 }
-                (tiles[k], at[k]) = (second, other);
+                (located.in_second[k], located.at[k]) = (true, other);
             }
         }
     }
-    read(&Located {
-        single,
-        tiles,
-        at,
-        fx,
-        fy,
-    })
+    read(&located)
 }
 
 /// [`read_point`] of [`BLOCK`] centres at `level`, finished for `output`
@@ -679,7 +754,7 @@ fn locate_block<'h, 'a, R>(
 fn point_block(
     hot: &Held<'_>,
     level: u32,
-    center: &[[f64; 2]; BLOCK],
+    center: Centers<'_>,
     output: Output,
     out: &mut [[f32; 4]; BLOCK],
 ) -> bool {
@@ -691,7 +766,8 @@ fn point_block(
         #[inline(always)]
         |l| {
             let mut texels = [[0u8; 4]; BLOCK];
-            for (texel, (t, &at)) in texels.iter_mut().zip(l.tiles.iter().zip(&l.at)) {
+            for (k, (texel, &at)) in texels.iter_mut().zip(&l.at).enumerate() {
+                let t = l.tile(k);
                 let p = t.texels.get(at..at + 4)?;
                 *texel = [p[0], p[1], p[2], p[3]];
             }
@@ -744,7 +820,7 @@ impl Blended<'_, '_, '_> {
         let l = self.located;
         match self.alpha[k] {
             255 => [self.rgb[0][k], self.rgb[1][k], self.rgb[2][k], 1.0],
-            _ => translucent(l.tiles[k], l.at[k], l.fx[k], l.fy[k]),
+            _ => translucent(l.tile(k), l.at[k], l.fx[k], l.fy[k]),
         }
     }
 
@@ -768,7 +844,7 @@ impl Blended<'_, '_, '_> {
 fn blend_block<'h, 'a, R>(
     hot: &'h Held<'a>,
     level: u32,
-    center: &[[f64; 2]; BLOCK],
+    center: Centers<'_>,
     then: impl FnOnce(&Blended<'_, 'h, 'a>) -> R,
 ) -> Option<R> {
     locate_block(
@@ -783,7 +859,8 @@ fn blend_block<'h, 'a, R>(
             let mut decoded = [[[0.0f32; BLOCK]; 4]; 3];
             let (mut alpha, mut every) = ([0u8; BLOCK], 255u8);
             for k in 0..BLOCK {
-                let (t, at, row) = (l.tiles[k], l.at[k], l.tiles[k].side * 4);
+                let (t, at) = (l.tile(k), l.at[k]);
+                let row = t.side * 4;
                 // Both rows in one slice: one bounds check.
                 let rows = t.texels.get(at..at + row + 8)?;
                 let (top, bottom) = (rows.first_chunk::<8>()?, rows.last_chunk::<8>()?);
@@ -843,7 +920,7 @@ pub(super) fn one<const KIND: u8>(
     if KIND == GAUSSIAN {
         return gaussian(hot, texture, settings, quad, lanes.ellipses.get(index));
     }
-    let lane = (lanes.center[index], lanes.lod[index], lanes.common[index]);
+    let lane = (lanes.center(index), lanes.lod[index], lanes.common[index]);
     isotropic::<KIND>(hot, texture, settings, quad, lane)
 }
 
