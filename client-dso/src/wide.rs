@@ -172,6 +172,79 @@ pub(crate) fn finish_linear(isa: Isa, v: [f32; 4]) -> [f32; 4] {
     [c(v[0]), c(v[1]), c(v[2]), a]
 }
 
+/// [`bilerp`] of eight lanes, lane `k`'s four texels `texels(k)` (`None`
+/// where it has none: then the result is `None`): with AVX2, two lanes a
+/// vector (one lane a vector, the arithmetic was 9 instructions a lane,
+/// here 4.5). Inside [`vectorized`]; the loop is the reference.
+#[inline(always)]
+pub(crate) fn bilerp8<'t>(
+    isa: Isa,
+    texels: impl Fn(usize) -> Option<[&'t [f32; 4]; 4]>,
+    fx: &[f32; 8],
+    fy: &[f32; 8],
+) -> Option<[[f32; 4]; 8]> {
+    let mut values = [[0.0f32; 4]; 8];
+    #[cfg(target_arch = "x86_64")]
+    if let Some(simd) = isa.0 {
+        // Lane `k` in the low half, `l` in the high. (A function, not a
+        // closure: closures here were left out of line.)
+        #[inline(always)]
+        fn pair(
+            simd: pulp::x86::V3,
+            (a, b): ([&[f32; 4]; 4], [&[f32; 4]; 4]),
+            (wx, wy): ([f32; 2], [f32; 2]),
+        ) -> [[f32; 4]; 2] {
+            use std::arch::x86_64::__m256;
+            let (sse, avx) = (simd.sse, simd.avx);
+            let both = |n: usize| avx._mm256_set_m128(pulp::cast(*b[n]), pulp::cast(*a[n]));
+            let weight =
+                |w: [f32; 2]| avx._mm256_set_m128(sse._mm_set1_ps(w[1]), sse._mm_set1_ps(w[0]));
+            let (wx, wy) = (weight(wx), weight(wy));
+            let lerp = |x: __m256, y: __m256, w: __m256| {
+                avx._mm256_add_ps(x, avx._mm256_mul_ps(avx._mm256_sub_ps(y, x), w))
+            };
+            pulp::cast(lerp(
+                lerp(both(0), both(1), wx),
+                lerp(both(2), both(3), wx),
+                wy,
+            ))
+        }
+        for p in 0..4 {
+            let (k, l) = (2 * p, 2 * p + 1);
+            let texels = (texels(k)?, texels(l)?);
+            [values[k], values[l]] = pair(simd, texels, ([fx[k], fx[l]], [fy[k], fy[l]]));
+        }
+        return Some(values);
+    }
+    for (k, value) in values.iter_mut().enumerate() {
+        *value = bilerp(isa, texels(k)?, fx[k], fy[k]);
+    }
+    Some(values)
+}
+
+/// [`finish_linear`] of eight values, two a vector with AVX2. Inside
+/// [`vectorized`]; the loop is the reference.
+#[inline(always)]
+pub(crate) fn finish_linear8(isa: Isa, values: &[[f32; 4]; 8]) -> [[f32; 4]; 8] {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(simd) = isa.0 {
+        use std::arch::x86_64::__m256;
+        let avx = simd.avx;
+        let mut out = [[0.0f32; 4]; 8];
+        for pair in 0..4 {
+            let (k, l) = (2 * pair, 2 * pair + 1);
+            let v: __m256 = pulp::cast([values[k], values[l]]);
+            // As `finish_linear`, each half.
+            let x = avx._mm256_max_ps(v, avx._mm256_setzero_ps());
+            let alpha =
+                avx._mm256_min_ps(avx._mm256_permute_ps::<0xff>(x), avx._mm256_set1_ps(1.0));
+            [out[k], out[l]] = pulp::cast(avx._mm256_min_ps(x, alpha));
+        }
+        return out;
+    }
+    values.map(|v| finish_linear(isa, v))
+}
+
 /// Where eight lanes read `n x n` texels (`n` 1 or 2) of one tile, from
 /// texel coordinates `x = u · scale[0] − offset`, `y = v · scale[1] −
 /// offset` of its level (see [`place_block`]).
@@ -374,6 +447,35 @@ mod tests {
             prop_assert_eq!(bits(vectorized(|| bilerp(isa(), [&p, &q, &r, &s], w[0], w[1]))), bits(want));
             prop_assert_eq!(bits(vectorized(|| finish_linear(isa(), p))), bits(crate::colour::finish(p, crate::colour::Output::Linear)));
             BASELINE.set(false);
+        }
+    }
+
+    proptest! {
+        /// `bilerp8` and `finish_linear8` in the AVX2 build are the loops',
+        /// bit for bit (NaN for NaN), lane by lane; `bilerp8` is `None`
+        /// when a lane has no texels.
+        #[test]
+        fn eight_lanes_are_the_loops(
+            texels in prop::collection::vec(floats::<16>(), 8),
+            fx in floats::<8>(),
+            fy in floats::<8>(),
+            missing in prop::option::of(0usize..8),
+        ) {
+            let bits = |v: [[f32; 4]; 8]| v.map(|v| v.map(|x| if x.is_nan() { u32::MAX } else { x.to_bits() }));
+            let lane = |k: usize| -> [[f32; 4]; 4] {
+                std::array::from_fn(|n| std::array::from_fn(|c| texels[k][4 * n + c]))
+            };
+            let lanes: Vec<[[f32; 4]; 4]> = (0..8).map(lane).collect();
+            let read = |k: usize| (Some(k) != missing).then(|| {
+                let [p, q, r, t] = &lanes[k];
+                [p, q, r, t]
+            });
+            let (wide, plain) = both(|isa| bilerp8(isa, read, &fx, &fy).map(bits));
+            prop_assert_eq!(wide, plain);
+            prop_assert_eq!(wide.is_none(), missing.is_some());
+            let values: [[f32; 4]; 8] = std::array::from_fn(|k| lanes[k][k % 4]);
+            let (wide, plain) = both(|isa| bits(finish_linear8(isa, &values)));
+            prop_assert_eq!(wide, plain);
         }
     }
 

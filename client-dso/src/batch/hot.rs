@@ -555,9 +555,10 @@ fn finish_decoded(
             *out = crate::wide::finish_linear(isa, value);
         }
     }
-    match isa.is_wide() {
-        true => each(isa, coarse, finer, out),
-        false => each(isa, coarse, finer, out),
+    match (finer, isa.is_wide()) {
+        (None, _) => *out = crate::wide::finish_linear8(isa, coarse),
+        (Some(_), true) => each(isa, coarse, finer, out),
+        (Some(_), false) => each(isa, coarse, finer, out),
     }
 }
 
@@ -570,6 +571,17 @@ fn decoded_values<const N: usize>(
     l: &Located<'_, '_>,
     isa: crate::wide::Isa,
 ) -> Option<[[f32; 4]; BLOCK]> {
+    if N == 2 && l.single {
+        // One tile: its table found once; two lanes a vector.
+        let (decoded, side) = (l.first.decoded?, l.first.side);
+        return crate::wide::bilerp8(
+            isa,
+            #[inline(always)]
+            |k| decoded_texels(l, k, decoded, side),
+            &l.fx,
+            &l.fy,
+        );
+    }
     let mut values = [[0.0f32; 4]; BLOCK];
     if l.single {
         // One tile: its table found once, and the instructions asked once
@@ -601,9 +613,7 @@ fn decoded_values<const N: usize>(
 }
 
 /// Lane `k` of [`decoded_values`], from `decoded`, a tile's texels of
-/// `side` pixels a side. A lane's texel index fits u32 (tiles are under
-/// 2^14 pixels a side), and both rows of its 2 x 2 lie in one slice of
-/// `side + 2` texels: one bounds check, which cannot overflow.
+/// `side` pixels a side.
 #[inline(always)]
 fn decoded_value<const N: usize>(
     l: &Located<'_, '_>,
@@ -612,14 +622,28 @@ fn decoded_value<const N: usize>(
     side: usize,
     isa: crate::wide::Isa,
 ) -> Option<[f32; 4]> {
-    let at = (l.at[k] / 4) as u32 as usize;
     if N == 1 {
-        return decoded.get(at).copied();
+        return decoded.get(l.at[k] / 4).copied();
     }
+    let texels = decoded_texels(l, k, decoded, side)?;
+    Some(crate::wide::bilerp(isa, texels, l.fx[k], l.fy[k]))
+}
+
+/// Lane `k`'s 2 x 2 decoded texels, from `decoded` (a tile's, of `side`
+/// pixels a side). Its texel index fits u32 (tiles are under 2^14 pixels a
+/// side), and both rows lie in one slice of `side + 2` texels: one bounds
+/// check, which cannot overflow.
+#[inline(always)]
+fn decoded_texels<'d>(
+    l: &Located<'_, '_>,
+    k: usize,
+    decoded: &'d [[f32; 4]],
+    side: usize,
+) -> Option<[&'d [f32; 4]; 4]> {
+    let at = (l.at[k] / 4) as u32 as usize;
     let rows = decoded.get(at..at + (side as u32 as usize + 2))?;
     let (top, bottom) = (rows.first_chunk::<2>()?, rows.last_chunk::<2>()?);
-    let texels = [&top[0], &top[1], &bottom[0], &bottom[1]];
-    Some(crate::wide::bilerp(isa, texels, l.fx[k], l.fy[k]))
+    Some([&top[0], &top[1], &bottom[0], &bottom[1]])
 }
 
 /// [`filter::mix`] of the coarser and finer level's values by `weight` (the
