@@ -571,13 +571,25 @@ fn decoded_values<const N: usize>(
     l: &Located<'_, '_>,
     isa: crate::wide::Isa,
 ) -> Option<[[f32; 4]; BLOCK]> {
-    if N == 2 && l.single {
-        // One tile: its table found once; two lanes a vector.
-        let (decoded, side) = (l.first.decoded?, l.first.side);
+    if N == 2 {
+        // Two lanes a vector; from one tile, its table found once.
+        if l.single {
+            let (decoded, side) = (l.first.decoded?, l.first.side);
+            return crate::wide::bilerp8(
+                isa,
+                #[inline(always)]
+                |k| decoded_texels(l, k, decoded, side),
+                &l.fx,
+                &l.fy,
+            );
+        }
         return crate::wide::bilerp8(
             isa,
             #[inline(always)]
-            |k| decoded_texels(l, k, decoded, side),
+            |k| {
+                let t = l.tile(k);
+                decoded_texels(l, k, t.decoded?, t.side)
+            },
             &l.fx,
             &l.fy,
         );
