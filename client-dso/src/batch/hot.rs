@@ -594,51 +594,20 @@ fn decoded_values<const N: usize>(
             &l.fy,
         );
     }
+    // Point: the texel itself.
     let mut values = [[0.0f32; 4]; BLOCK];
     if l.single {
-        // One tile: its table found once, and the instructions asked once
-        // (the same loop twice, so that neither asks per lane).
-        let (decoded, side) = (l.first.decoded?, l.first.side);
-        #[inline(always)]
-        fn all<const N: usize>(
-            l: &Located<'_, '_>,
-            (decoded, side): (&[[f32; 4]], usize),
-            isa: crate::wide::Isa,
-            values: &mut [[f32; 4]; BLOCK],
-        ) -> Option<()> {
-            for (k, value) in values.iter_mut().enumerate() {
-                *value = decoded_value::<N>(l, k, decoded, side, isa)?;
-            }
-            Some(())
-        }
-        match isa.is_wide() {
-            true => all::<N>(l, (decoded, side), isa, &mut values)?,
-            false => all::<N>(l, (decoded, side), isa, &mut values)?,
+        // One tile: its table found once.
+        let decoded = l.first.decoded?;
+        for (value, &at) in values.iter_mut().zip(&l.at) {
+            *value = *decoded.get(at / 4)?;
         }
     } else {
-        for (k, value) in values.iter_mut().enumerate() {
-            let t = l.tile(k);
-            *value = decoded_value::<N>(l, k, t.decoded?, t.side, isa)?;
+        for (k, (value, &at)) in values.iter_mut().zip(&l.at).enumerate() {
+            *value = *l.tile(k).decoded?.get(at / 4)?;
         }
     }
     Some(values)
-}
-
-/// Lane `k` of [`decoded_values`], from `decoded`, a tile's texels of
-/// `side` pixels a side.
-#[inline(always)]
-fn decoded_value<const N: usize>(
-    l: &Located<'_, '_>,
-    k: usize,
-    decoded: &[[f32; 4]],
-    side: usize,
-    isa: crate::wide::Isa,
-) -> Option<[f32; 4]> {
-    if N == 1 {
-        return decoded.get(l.at[k] / 4).copied();
-    }
-    let texels = decoded_texels(l, k, decoded, side)?;
-    Some(crate::wide::bilerp(isa, texels, l.fx[k], l.fy[k]))
 }
 
 /// Lane `k`'s 2 x 2 decoded texels, from `decoded` (a tile's, of `side`
