@@ -267,8 +267,8 @@ pub(crate) struct Placed {
 /// [`Placed`] of eight lanes whose centres are `u` and `v` (texture units),
 /// for a tile of `side` pixels a side at a level of `scale` texels per unit.
 /// With AVX2, four lanes an instruction (the compiler's own vectors of this
-/// loop paired each lane's two axes, and shuffled: 25 instructions a lane,
-/// here 8). Inside [`vectorized`]; the loop is the reference.
+/// loop paired each lane's two axes, and shuffled: 21 instructions a lane,
+/// here 13). Inside [`vectorized`]; the loop is the reference.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub(crate) fn place_block(
