@@ -265,12 +265,9 @@ impl RowIntegrals {
         }
         let dxdy = (hi[0] - lo[0]) / (hi[1] - lo[1]);
         let across = lo[0] - column;
-        let mut acc = [0.0f64; 4];
-        let mut bottom = rows.start as f64;
-        // (Rows split off one by one: `chunks_exact` divides to count them.)
-        let mut rest = table;
-        while let Some((row, next)) = rest.split_at_checked(stride) {
-            rest = next;
+        // A row the edge may cross in part (the first and the last): the
+        // rise within it times `F` midway up its stretch.
+        let in_part = |row: &[[f64; 4]], bottom: f64, acc: &mut [f64; 4]| {
             let top = bottom + 1.0;
             let y0 = if bottom > lo[1] { bottom } else { lo[1] };
             let y1 = if hi[1] <= top { hi[1] } else { top };
@@ -280,8 +277,31 @@ impl RowIntegrals {
             for k in 0..4 {
                 acc[k] += part[k] * rise;
             }
-            bottom = top;
+        };
+        let mut acc = [0.0f64; 4];
+        let Some((last, body)) = table
+            .len()
+            .checked_sub(stride)
+            .map(|at| (&table[at..], &table[..at]))
+        else {
+            return;
+        };
+        if let Some((first, mut rest)) = body.split_at_checked(stride) {
+            in_part(first, rows.start as f64, &mut acc);
+            // The rows between, crossed whole: a rise of 1, and the midpoint
+            // a row higher `dxdy` further along. (Rows split off one by one:
+            // `chunks_exact` divides to count them.)
+            let mut x = across + (rows.start as f64 + 1.5 - lo[1]) * dxdy;
+            while let Some((row, next)) = rest.split_at_checked(stride) {
+                rest = next;
+                let (f0, f1) = (row[c], row[c + 1]);
+                for k in 0..4 {
+                    acc[k] += f0[k] + x * (f1[k] - f0[k]);
+                }
+                x += dxdy;
+            }
         }
+        in_part(last, (rows.end - 1) as f64, &mut acc);
         for k in 0..4 {
             sum[k] += sign * acc[k];
         }
