@@ -24,7 +24,7 @@ trap 'rm -rf "$work"' EXIT
 # the instructions inside batch::run, its calls, and the one-off tables' share.
 count() {
     (cd "$work" && valgrind --tool=callgrind --callgrind-out-file=out \
-        --toggle-collect='vtex_client::batch::run*' \
+        --toggle-collect='vtex_client::batch::run' \
         "$bin" --bench --profile-time "$2" "$1" >/dev/null 2>&1)
     total=$(sed -n 's/^summary: \([0-9]*\).*/\1/p' "$work/out")
     # Calls of batch::run: the `calls=` line after each call site naming it

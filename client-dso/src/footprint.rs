@@ -361,7 +361,9 @@ fn lane_axes(quad: &Quad, (w, h): (f64, f64), width: f64) -> (Scaled, bool) {
         0.5 * ((p3[0] - p0[0]) + (p2[0] - p1[0])) * width,
         0.5 * ((p3[1] - p0[1]) + (p2[1] - p1[1])) * width,
     ];
-    let finite = all_finite([c[0], c[1], a[0], a[1], b[0], b[1]]);
+    // The axes' bounds below hold only for finite axes (NaN and ∞ fail
+    // them, as do overflowing squares), so the centre is the one to test.
+    let finite = all_finite(c);
     let at = [a[0] * w, a[1] * h];
     let bt = [b[0] * w, b[1] * h];
     let scaled = Scaled {
@@ -418,29 +420,67 @@ pub(crate) fn centers_and_lods(
     let n = n.min(lods.len()).min(commons.len());
     let (quads, us, vs) = (&quads[..n], &mut us[..n], &mut vs[..n]);
     let (lods, commons) = (&mut lods[..n], &mut commons[..n]);
-    for k in 0..n {
-        let (q, u, v) = (&quads[k], &mut us[k], &mut vs[k]);
-        let (lod, is_common) = (&mut lods[k], &mut commons[k]);
-        let (
-            Scaled {
-                center: c, la, lb, ..
-            },
-            bounded,
-        ) = lane_axes(q, level0_texels, width);
-        let major = if la >= lb { la } else { lb };
-        let common = bounded & (f64::MIN_POSITIVE..=f64::MAX).contains(&major);
-        *u = clamp(c[0], bounds[0]);
-        *v = clamp(c[1], bounds[1]);
-        // The squared length for now: see below.
-        *lod = major;
-        *is_common = common;
+    // Four lanes at a time in AVX2 where the build has it (the compiler's
+    // vectors of the loop gathered each corner value by value), the rest
+    // by the loop, which is the reference.
+    let isa = crate::wide::isa();
+    let done = if isa.is_wide() {
+        let (blocks, _) = quads.as_chunks::<4>();
+        let outs = us
+            .as_chunks_mut::<4>()
+            .0
+            .iter_mut()
+            .zip(vs.as_chunks_mut::<4>().0);
+        let outs = outs.zip(
+            lods.as_chunks_mut::<4>()
+                .0
+                .iter_mut()
+                .zip(commons.as_chunks_mut::<4>().0),
+        );
+        for (q, ((u, v), (lod, common))) in blocks.iter().zip(outs) {
+            (*u, *v, *lod, *common) =
+                crate::wide::center_lanes(isa, q, level0_texels, width, bounds);
+        }
+        blocks.len() * 4
+    } else {
+        0
+    };
+    for k in done..n {
+        (us[k], vs[k], lods[k], commons[k]) = center_lane(&quads[k], level0_texels, width, bounds);
     }
-    // The lods in a loop of their own. Its square root's latency then
-    // overlaps the next lanes' (in the loop above, whose lanes take more
-    // instructions than the processor looks ahead, it did not).
+    // `lods` holds the squared lengths so far: the lods in a loop of their
+    // own. Its square root's latency then overlaps the next lanes' (in the
+    // loop above, whose lanes take more instructions than the processor
+    // looks ahead, it did not).
     for lod in lods.iter_mut() {
         *lod = lod_of_squared(*lod, max_level);
     }
+}
+
+/// One lane of [`centers_and_lods`] before its lod: the centre moved into
+/// `bounds`, the larger squared axis length in texels of level 0 (for the
+/// lod), and whether the quad is common. `width` is a [`usable_width`].
+#[inline(always)]
+pub(crate) fn center_lane(
+    q: &Quad,
+    level0_texels: (f64, f64),
+    width: f64,
+    bounds: [[f64; 2]; 2],
+) -> (f64, f64, f64, bool) {
+    let (
+        Scaled {
+            center: c, la, lb, ..
+        },
+        bounded,
+    ) = lane_axes(q, level0_texels, width);
+    let major = if la >= lb { la } else { lb };
+    let common = bounded & (f64::MIN_POSITIVE..=f64::MAX).contains(&major);
+    (
+        clamp(c[0], bounds[0]),
+        clamp(c[1], bounds[1]),
+        major,
+        common,
+    )
 }
 
 /// `x.clamp(low, high)`, without its check that `low <= high` (which,

@@ -353,6 +353,165 @@ pub(crate) fn place_block(
     placed
 }
 
+/// [`footprint::center_lane`](crate::footprint::center_lane) of four
+/// quads: their centres moved into `bounds`, the larger squared axis lengths
+/// in texels of level 0, and whether each is common. The quads' corners are
+/// turned into a vector per corner and axis (8 loads and 16 shuffles, where
+/// the compiler's vectors of the loop gathered them value by value), and
+/// the lanes' arithmetic is the loop's, in the same order: the same values,
+/// bit for bit. Inside [`vectorized`]; the loop is the reference.
+#[inline(always)]
+pub(crate) fn center_lanes(
+    isa: Isa,
+    quads: &[crate::footprint::Quad; 4],
+    level0_texels: (f64, f64),
+    width: f64,
+    bounds: [[f64; 2]; 2],
+) -> ([f64; 4], [f64; 4], [f64; 4], [bool; 4]) {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(simd) = isa.0 {
+        return avx2::center_lanes(simd, quads, level0_texels, width, bounds);
+    }
+    let mut out = ([0.0; 4], [0.0; 4], [0.0; 4], [false; 4]);
+    for (k, q) in quads.iter().enumerate() {
+        (out.0[k], out.1[k], out.2[k], out.3[k]) =
+            crate::footprint::center_lane(q, level0_texels, width, bounds);
+    }
+    out
+}
+
+/// The AVX2 bodies of kernels above. Functions, not closures: closures
+/// here are compiled without the instructions and left out of line.
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use crate::footprint::{MAX_EXTENT, Quad};
+    use pulp::x86::V3;
+    use std::arch::x86_64::{__m256d, _CMP_EQ_OQ, _CMP_GE_OQ, _CMP_LE_OQ};
+
+    /// Corners `2h` and `2h + 1` of the four quads, each axis a vector of
+    /// the four lanes: `[u, v]` of the first, then of the second.
+    #[inline(always)]
+    fn corners(simd: V3, quads: &[Quad; 4], h: usize) -> [[__m256d; 2]; 2] {
+        let avx = simd.avx;
+        let row = |k: usize| -> __m256d {
+            let (p, q) = (quads[k][2 * h], quads[k][2 * h + 1]);
+            pulp::cast([p[0], p[1], q[0], q[1]])
+        };
+        // (u, v of corner 2h, u, v of 2h + 1) of lanes 0 and 2 → corner 2h
+        // of both, corner 2h + 1 of both; so of lanes 1 and 3; then their u
+        // and v apart. (Halves first: the compiler makes them loads into a
+        // half, where of the other order it gathered values one by one.)
+        let (r0, r1, r2, r3) = (row(0), row(1), row(2), row(3));
+        let first02 = avx._mm256_permute2f128_pd::<0x20>(r0, r2);
+        let first13 = avx._mm256_permute2f128_pd::<0x20>(r1, r3);
+        let second02 = avx._mm256_permute2f128_pd::<0x31>(r0, r2);
+        let second13 = avx._mm256_permute2f128_pd::<0x31>(r1, r3);
+        [
+            [
+                avx._mm256_unpacklo_pd(first02, first13),
+                avx._mm256_unpackhi_pd(first02, first13),
+            ],
+            [
+                avx._mm256_unpacklo_pd(second02, second13),
+                avx._mm256_unpackhi_pd(second02, second13),
+            ],
+        ]
+    }
+
+    /// `x * x + y * y`.
+    #[inline(always)]
+    fn squared(simd: V3, x: __m256d, y: __m256d) -> __m256d {
+        let avx = simd.avx;
+        avx._mm256_add_pd(avx._mm256_mul_pd(x, x), avx._mm256_mul_pd(y, y))
+    }
+
+    /// `x.clamp(low, high)` as `footprint::clamp` has it: `x < low ? low :
+    /// x`, then `x > high ? high : x`, as the instructions' second operand
+    /// where the first is not greater (less), so NaN stays NaN and −0 −0.
+    #[inline(always)]
+    fn clamp(simd: V3, x: __m256d, [low, high]: [f64; 2]) -> __m256d {
+        let avx = simd.avx;
+        avx._mm256_min_pd(
+            avx._mm256_set1_pd(high),
+            avx._mm256_max_pd(avx._mm256_set1_pd(low), x),
+        )
+    }
+
+    #[inline(always)]
+    pub(super) fn center_lanes(
+        simd: V3,
+        quads: &[Quad; 4],
+        (texels_u, texels_v): (f64, f64),
+        width: f64,
+        bounds: [[f64; 2]; 2],
+    ) -> ([f64; 4], [f64; 4], [f64; 4], [bool; 4]) {
+        let avx = simd.avx;
+        let ([p0, p1], [p2, p3]) = (corners(simd, quads, 0), corners(simd, quads, 1));
+        let (quarter, half) = (avx._mm256_set1_pd(0.25), avx._mm256_set1_pd(0.5));
+        let w = avx._mm256_set1_pd(width);
+        // Per axis `d`: the centre, and the two axes' components, as
+        // `footprint::lane_axes` has them.
+        let (mut c, mut a, mut b) = ([quarter; 2], [quarter; 2], [quarter; 2]);
+        for d in 0..2 {
+            let sum = avx._mm256_add_pd(avx._mm256_add_pd(p0[d], p1[d]), p2[d]);
+            c[d] = avx._mm256_mul_pd(quarter, avx._mm256_add_pd(sum, p3[d]));
+            let along_a = avx._mm256_add_pd(
+                avx._mm256_sub_pd(p1[d], p0[d]),
+                avx._mm256_sub_pd(p2[d], p3[d]),
+            );
+            a[d] = avx._mm256_mul_pd(avx._mm256_mul_pd(half, along_a), w);
+            let along_b = avx._mm256_add_pd(
+                avx._mm256_sub_pd(p3[d], p0[d]),
+                avx._mm256_sub_pd(p2[d], p1[d]),
+            );
+            b[d] = avx._mm256_mul_pd(avx._mm256_mul_pd(half, along_b), w);
+        }
+        let texels = [avx._mm256_set1_pd(texels_u), avx._mm256_set1_pd(texels_v)];
+        let la = squared(
+            simd,
+            avx._mm256_mul_pd(a[0], texels[0]),
+            avx._mm256_mul_pd(a[1], texels[1]),
+        );
+        let lb = squared(
+            simd,
+            avx._mm256_mul_pd(b[0], texels[0]),
+            avx._mm256_mul_pd(b[1], texels[1]),
+        );
+        // `la >= lb ? la : lb`: the instruction gives its second operand
+        // where the first is not greater, NaN included (and the squares are
+        // never −0, so equal ones are the same bits).
+        let major = avx._mm256_max_pd(la, lb);
+        let zero = avx._mm256_setzero_pd();
+        let finite = avx._mm256_cmp_pd::<_CMP_EQ_OQ>(
+            avx._mm256_add_pd(
+                avx._mm256_add_pd(zero, avx._mm256_mul_pd(c[0], zero)),
+                avx._mm256_mul_pd(c[1], zero),
+            ),
+            zero,
+        );
+        let limit = avx._mm256_set1_pd(MAX_EXTENT * MAX_EXTENT);
+        let bounded = avx._mm256_and_pd(
+            avx._mm256_cmp_pd::<_CMP_LE_OQ>(squared(simd, a[0], a[1]), limit),
+            avx._mm256_cmp_pd::<_CMP_LE_OQ>(squared(simd, b[0], b[1]), limit),
+        );
+        let normal = avx._mm256_and_pd(
+            avx._mm256_cmp_pd::<_CMP_GE_OQ>(major, avx._mm256_set1_pd(f64::MIN_POSITIVE)),
+            avx._mm256_cmp_pd::<_CMP_LE_OQ>(major, avx._mm256_set1_pd(f64::MAX)),
+        );
+        let common =
+            avx._mm256_movemask_pd(avx._mm256_and_pd(avx._mm256_and_pd(finite, bounded), normal));
+        (
+            pulp::cast(clamp(simd, c[0], bounds[0])),
+            pulp::cast(clamp(simd, c[1], bounds[1])),
+            pulp::cast(major),
+            // Bit k of the mask to byte k (shifted by 7k), its lowest bit.
+            ((common as u32).wrapping_mul(0x0020_4081) & 0x0101_0101)
+                .to_le_bytes()
+                .map(|byte| byte != 0),
+        )
+    }
+}
+
 const TWO_52: f64 = (1u64 << 52) as f64;
 
 /// The byte offset of texel `texel` (an integer, of a tile's RGBA8 pixels;
@@ -557,6 +716,67 @@ mod tests {
                     prop_assert_eq!(wide.at, plain.at);
                 }
             }
+        }
+    }
+
+    /// Four quads: parallelograms of any size up to past `MAX_EXTENT`, some
+    /// of no area, some with a corner value NaN, infinite, −0, huge or tiny.
+    fn quads() -> impl Strategy<Value = [crate::footprint::Quad; 4]> {
+        let special = [
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            -0.0,
+            0.0,
+            1.0,
+            1e300,
+            -1e300,
+            5e-324,
+            1e-310,
+        ];
+        let quad = (
+            prop::array::uniform2(-2.0f64..3.0),
+            prop::array::uniform4(-1.0f64..1.0),
+            prop_oneof![Just(0.0), -12.0f64..3.0],
+            (0usize..8, prop::sample::select(special.to_vec()), 0u8..4),
+        )
+            .prop_map(|(c, axes, size, (at, odd, kind))| {
+                let s = size.exp2();
+                let p = |x: f64, y: f64| {
+                    [
+                        c[0] + 0.5 * s * (x * axes[0] + y * axes[2]),
+                        c[1] + 0.5 * s * (x * axes[1] + y * axes[3]),
+                    ]
+                };
+                let mut q = [p(-1.0, -1.0), p(1.0, -1.0), p(1.0, 1.0), p(-1.0, 1.0)];
+                if kind == 0 {
+                    q[at / 2][at % 2] = odd;
+                }
+                q
+            });
+        prop::array::uniform4(quad)
+    }
+
+    proptest! {
+        /// `center_lanes` in the AVX2 build is the loop's, bit for bit (NaN
+        /// for NaN), on either bounds and any width and level 0.
+        #[test]
+        fn center_lanes_are_the_loop(
+            quads in quads(),
+            texels in prop::array::uniform2(1.0f64..1e7),
+            width in prop_oneof![Just(1.0), 0.0f64..4.0],
+            clamped in prop::array::uniform2(prop::bool::ANY),
+        ) {
+            let bounds = clamped.map(|c| if c { [0.0, 1.0] } else { [-1e9, 1e9] });
+            let level0 = (texels[0], texels[1]);
+            let (wide, plain) = both(|isa| center_lanes(isa, &quads, level0, width, bounds));
+            let same = |a: [f64; 4], b: [f64; 4]| {
+                (0..4).all(|k| a[k].to_bits() == b[k].to_bits() || (a[k].is_nan() && b[k].is_nan()))
+            };
+            prop_assert!(same(wide.0, plain.0), "u {:?} vs {:?}", wide.0, plain.0);
+            prop_assert!(same(wide.1, plain.1), "v {:?} vs {:?}", wide.1, plain.1);
+            prop_assert!(same(wide.2, plain.2), "major {:?} vs {:?}", wide.2, plain.2);
+            prop_assert_eq!(wide.3, plain.3);
         }
     }
 
