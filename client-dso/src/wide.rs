@@ -638,6 +638,22 @@ mod tests {
         }
     }
 
+    /// Values a lane's input may take that are odd to arithmetic: NaN, the
+    /// infinities, the zeros, huge, past 2^52, subnormal.
+    const SPECIAL: [f64; 11] = [
+        f64::NAN,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        -0.0,
+        0.0,
+        1.0,
+        1e300,
+        -1e300,
+        -3e15,
+        5e-324,
+        1e-310,
+    ];
+
     /// Texture coordinates of eight lanes for a tile of `side` pixels whose
     /// first is `origin`, read `n x n` texels at a time: all inside it, or
     /// all but one, which lies on either side of one of its borders, or is
@@ -654,18 +670,9 @@ mod tests {
         let edges = vec![-1.0, 0.0, limit - 1.0, limit];
         let border =
             (prop::sample::select(edges), 0.0f64..1.0).prop_map(move |(k, f)| to_u(origin + k + f));
-        let special = [
-            f64::NAN,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            -0.0,
-            0.0,
-            1e300,
-            -3e15,
-        ];
         let odd = prop_oneof![
             4 => border,
-            1 => prop::sample::select(special.to_vec()),
+            1 => prop::sample::select(SPECIAL.to_vec()),
             1 => prop::num::f64::ANY,
         ];
         (
@@ -722,23 +729,11 @@ mod tests {
     /// Four quads: parallelograms of any size up to past `MAX_EXTENT`, some
     /// of no area, some with a corner value NaN, infinite, −0, huge or tiny.
     fn quads() -> impl Strategy<Value = [crate::footprint::Quad; 4]> {
-        let special = [
-            f64::NAN,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            -0.0,
-            0.0,
-            1.0,
-            1e300,
-            -1e300,
-            5e-324,
-            1e-310,
-        ];
         let quad = (
             prop::array::uniform2(-2.0f64..3.0),
             prop::array::uniform4(-1.0f64..1.0),
             prop_oneof![Just(0.0), -12.0f64..3.0],
-            (0usize..8, prop::sample::select(special.to_vec()), 0u8..4),
+            (0usize..8, prop::sample::select(SPECIAL.to_vec()), 0u8..4),
         )
             .prop_map(|(c, axes, size, (at, odd, kind))| {
                 let s = size.exp2();
