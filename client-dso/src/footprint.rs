@@ -534,7 +534,24 @@ pub(crate) fn area_lane(
     max_level: u32,
     max_anisotropy: f64,
     width: f64,
-) -> ([f64; 2], [f64; 2], [f64; 2], u32, bool) {
+) -> AreaLane {
+    area_lane_measured(quad, level0_texels, max_level, max_anisotropy, width).0
+}
+
+/// What [`area_lane`] gives: centre, major and minor axes, level, common.
+pub(crate) type AreaLane = ([f64; 2], [f64; 2], [f64; 2], u32, bool);
+
+/// [`area_lane`], with the major axis's squared length and length in texels
+/// of level 0 and the minor extent it found the level from, which
+/// [`area_footprint_lane`] takes again for the probes and the lod.
+#[inline(always)]
+fn area_lane_measured(
+    quad: &Quad,
+    level0_texels: (f64, f64),
+    max_level: u32,
+    max_anisotropy: f64,
+    width: f64,
+) -> (AreaLane, [f64; 3]) {
     let (
         Scaled {
             center: c,
@@ -554,14 +571,16 @@ pub(crate) fn area_lane(
     // minor extent is a positive normal number (at least the major's / 64).
     // One root: the larger of two correctly rounded roots is the root of
     // the larger, bit for bit.
-    let length = la.max(lb).sqrt();
+    let squared_length = la.max(lb);
+    let length = squared_length.sqrt();
     let extent = (cross(at, bt).abs() / length).max(length / max_anisotropy);
     let level = (1023 - ((extent.to_bits() >> 52) & 0x7ff) as i64).clamp(0, max_level as i64);
     let center = [
         c[0].clamp(-CENTER_LIMIT, CENTER_LIMIT),
         c[1].clamp(-CENTER_LIMIT, CENTER_LIMIT),
     ];
-    (center, major, minor, level as u32, common)
+    let lane = (center, major, minor, level as u32, common);
+    (lane, [squared_length, length, extent])
 }
 
 /// [`footprint_for`] with `area` of a quad whose footprint is common (see
@@ -591,22 +610,19 @@ pub(crate) fn area_footprint_lane(
     max_anisotropy: f64,
     width: f64,
 ) -> (Footprint, bool) {
-    let (center, major, minor, level, common) =
-        area_lane(quad, level0_texels, max_level, max_anisotropy, width);
-    // The axes in texels of level 0, as `level_and_probes_from` takes them.
-    let (w, h) = level0_texels;
-    let at = [major[0] * w, major[1] * h];
-    let bt = [minor[0] * w, minor[1] * h];
-    let (la, lb) = (squared(at), squared(bt));
-    let length = la.sqrt();
-    let extent = (cross(at, bt).abs() / length).max(length / max_anisotropy);
+    // The lengths are those `level_and_probes_from` takes from the axes in
+    // texels of level 0, bit for bit where the lane is common: the major's
+    // squared length is the larger of the two, and the cross product of
+    // the axes swapped is the same product negated.
+    let ((center, major, minor, level, common), [squared_length, length, extent]) =
+        area_lane_measured(quad, level0_texels, max_level, max_anisotropy, width);
     let fp = Footprint {
         center,
         major,
         minor,
         level,
         probes: probes(length, extent, level, max_anisotropy),
-        lod: lod_of_squared(la.max(lb), max_level as f64),
+        lod: lod_of_squared(squared_length, max_level as f64),
         max_anisotropy,
     };
     (fp, common)
