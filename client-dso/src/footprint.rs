@@ -448,10 +448,10 @@ pub(crate) fn centers_and_lods(
     for k in done..n {
         (us[k], vs[k], lods[k], commons[k]) = center_lane(&quads[k], level0_texels, width, bounds);
     }
-    // `lods` holds the squared lengths so far: the lods in a loop of their
-    // own. Its square root's latency then overlaps the next lanes' (in the
-    // loop above, whose lanes take more instructions than the processor
-    // looks ahead, it did not).
+    // `lods` holds squared lengths so far; their lods are taken in a loop
+    // of their own, where each square root's latency overlaps the next
+    // lanes' (in the loop above, whose lanes take more instructions than
+    // the processor looks ahead, it did not).
     for lod in lods.iter_mut() {
         *lod = lod_of_squared(*lod, max_level);
     }
