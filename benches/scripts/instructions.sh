@@ -12,10 +12,11 @@
 # second, longer run, over the difference in batches, so that the batches
 # before a tile is decoded (point, bilinear and trilinear read its bytes until
 # then, about the first eighth of the short run) drop out too. Needs valgrind.
+# BIN=path counts a bench binary built before (to set builds side by side).
 set -euo pipefail
 command -v valgrind >/dev/null || { echo "needs valgrind (apt-get install valgrind)" >&2; exit 1; }
 root=$(cd "$(dirname "$0")/../.." && pwd)
-bin=$(cd "$root" && cargo bench -p vtex-client --bench lookup --no-run 2>&1 |
+bin=${BIN:-}; [ -n "$bin" ] || bin=$(cd "$root" && cargo bench -p vtex-client --bench lookup --no-run 2>&1 |
     sed -n 's/.*Executable .*(\(.*\))$/\1/p' | tail -1)
 [[ $bin = /* ]] || bin="$root/$bin"
 work=$(mktemp -d)

@@ -389,8 +389,29 @@ impl Lanes {
             let n = quads.len();
             self.boxes.resize(n, Footprint::isotropic([0.0; 2], 0.0));
             self.common.resize(n, false);
-            let lanes = self.boxes.iter_mut().zip(self.common.iter_mut());
-            for (q, (fp, common)) in quads.iter().zip(lanes) {
+            // Four lanes at a time in AVX2 where the build has it, the rest
+            // by the loop, which is the reference.
+            let isa = crate::wide::isa();
+            let done = if isa.is_wide() {
+                let (blocks, _) = quads.as_chunks::<4>();
+                let outs = (self.boxes.as_chunks_mut::<4>().0.iter_mut())
+                    .zip(self.common.as_chunks_mut::<4>().0);
+                for (q, (fps, commons)) in blocks.iter().zip(outs) {
+                    (*fps, *commons) = crate::wide::area_footprint_lanes(
+                        isa,
+                        q,
+                        level0,
+                        max_level,
+                        cap,
+                        settings.width,
+                    );
+                }
+                blocks.len() * 4
+            } else {
+                0
+            };
+            let lanes = self.boxes[done..].iter_mut().zip(&mut self.common[done..]);
+            for (q, (fp, common)) in quads[done..].iter().zip(lanes) {
                 (*fp, *common) =
                     footprint::area_footprint_lane(q, level0, max_level, cap, settings.width);
             }

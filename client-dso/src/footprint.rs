@@ -173,14 +173,7 @@ fn probes(major: f64, minor: f64, level: u32, max_anisotropy: f64) -> u32 {
     // integer, which has no vector instruction.
     let texel = f64::from_bits(u64::from(1023 - level.min(1022)) << 52);
     let spacing = minor.max(texel);
-    // The cap is in [1, 64]: its ceiling without a libm call.
-    let whole_cap = max_anisotropy as u32 as f64;
-    let cap_ceil = if whole_cap < max_anisotropy {
-        whole_cap + 1.0
-    } else {
-        whole_cap
-    };
-    let ratio = (major / spacing).min(cap_ceil);
+    let ratio = (major / spacing).min(ceiling_of_cap(max_anisotropy));
     // A ceiling that forgives rounding: a square must not get two probes.
     let whole = ratio as u32;
     let probes = if (whole as f64) < ratio - 1e-9 * ratio {
@@ -189,6 +182,17 @@ fn probes(major: f64, minor: f64, level: u32, max_anisotropy: f64) -> u32 {
         whole
     };
     probes.max(1)
+}
+
+/// The ceiling of an [`anisotropy_cap`] (in `[1, 64]`), without a libm call.
+#[inline(always)]
+pub(crate) fn ceiling_of_cap(max_anisotropy: f64) -> f64 {
+    let whole = max_anisotropy as u32 as f64;
+    if whole < max_anisotropy {
+        whole + 1.0
+    } else {
+        whole
+    }
 }
 
 /// The largest cap a caller may ask for: it bounds a lookup's probes.

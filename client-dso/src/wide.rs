@@ -380,13 +380,50 @@ pub(crate) fn center_lanes(
     out
 }
 
+/// [`footprint::area_footprint_lane`](crate::footprint::area_footprint_lane)
+/// of four quads: each one's footprint, which holds where it is common (the
+/// second value). Their corners turned into vectors as [`center_lanes`]
+/// does, and the lanes' arithmetic the loop's, in the same order: the same
+/// footprints, bit for bit, where common. Inside [`vectorized`]; the loop is
+/// the reference. `max_anisotropy` is an
+/// [`anisotropy_cap`](crate::footprint::anisotropy_cap).
+#[inline(always)]
+pub(crate) fn area_footprint_lanes(
+    isa: Isa,
+    quads: &[crate::footprint::Quad; 4],
+    level0_texels: (f64, f64),
+    max_level: u32,
+    max_anisotropy: f64,
+    width: f64,
+) -> ([crate::footprint::Footprint; 4], [bool; 4]) {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(simd) = isa.0 {
+        return avx2::area_footprint_lanes(
+            simd,
+            quads,
+            level0_texels,
+            max_level,
+            max_anisotropy,
+            width,
+        );
+    }
+    let lanes = quads.map(|q| {
+        crate::footprint::area_footprint_lane(&q, level0_texels, max_level, max_anisotropy, width)
+    });
+    (lanes.map(|lane| lane.0), lanes.map(|lane| lane.1))
+}
+
 /// The AVX2 bodies of kernels above. Functions, not closures: closures
 /// here are compiled without the instructions and left out of line.
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
-    use crate::footprint::{MAX_EXTENT, Quad};
+    use super::TWO_52;
+    use crate::footprint::{CENTER_LIMIT, Footprint, MAX_EXTENT, Quad};
     use pulp::x86::V3;
-    use std::arch::x86_64::{__m256d, _CMP_EQ_OQ, _CMP_GE_OQ, _CMP_LE_OQ};
+    use std::arch::x86_64::{
+        __m256d, _CMP_EQ_OQ, _CMP_GE_OQ, _CMP_LE_OQ, _CMP_LT_OQ, _MM_FROUND_NO_EXC,
+        _MM_FROUND_TO_ZERO,
+    };
 
     /// Corners `2h` and `2h + 1` of the four quads, each axis a vector of
     /// the four lanes: `[u, v]` of the first, then of the second.
@@ -437,20 +474,32 @@ mod avx2 {
         )
     }
 
+    /// What `footprint::lane_axes` computes of four quads, per axis `d` a
+    /// vector of the lanes, in the same order: the centre, the two axes in
+    /// texture space and in texels of level 0 with their squared lengths,
+    /// and where the corners are finite and the axes bounded (as a mask).
+    struct Axes {
+        center: [__m256d; 2],
+        a: [__m256d; 2],
+        b: [__m256d; 2],
+        at: [__m256d; 2],
+        bt: [__m256d; 2],
+        la: __m256d,
+        lb: __m256d,
+        bounded: __m256d,
+    }
+
     #[inline(always)]
-    pub(super) fn center_lanes(
+    fn lane_axes(
         simd: V3,
         quads: &[Quad; 4],
         (texels_u, texels_v): (f64, f64),
         width: f64,
-        bounds: [[f64; 2]; 2],
-    ) -> ([f64; 4], [f64; 4], [f64; 4], [bool; 4]) {
+    ) -> Axes {
         let avx = simd.avx;
         let ([p0, p1], [p2, p3]) = (corners(simd, quads, 0), corners(simd, quads, 1));
         let (quarter, half) = (avx._mm256_set1_pd(0.25), avx._mm256_set1_pd(0.5));
         let w = avx._mm256_set1_pd(width);
-        // Per axis `d`: the centre, and the two axes' components, as
-        // `footprint::lane_axes` has them.
         let (mut c, mut a, mut b) = ([quarter; 2], [quarter; 2], [quarter; 2]);
         for d in 0..2 {
             let sum = avx._mm256_add_pd(avx._mm256_add_pd(p0[d], p1[d]), p2[d]);
@@ -467,21 +516,16 @@ mod avx2 {
             b[d] = avx._mm256_mul_pd(avx._mm256_mul_pd(half, along_b), w);
         }
         let texels = [avx._mm256_set1_pd(texels_u), avx._mm256_set1_pd(texels_v)];
-        let la = squared(
-            simd,
+        let at = [
             avx._mm256_mul_pd(a[0], texels[0]),
             avx._mm256_mul_pd(a[1], texels[1]),
-        );
-        let lb = squared(
-            simd,
+        ];
+        let bt = [
             avx._mm256_mul_pd(b[0], texels[0]),
             avx._mm256_mul_pd(b[1], texels[1]),
-        );
-        // `la >= lb ? la : lb`: the instruction gives its second operand
-        // where the first is not greater, NaN included (and the squares are
-        // never −0, so equal ones are the same bits).
-        let major = avx._mm256_max_pd(la, lb);
+        ];
         let zero = avx._mm256_setzero_pd();
+        // `0 + c₀·0 + c₁·0 == 0`: false where a coordinate is NaN or ±∞.
         let finite = avx._mm256_cmp_pd::<_CMP_EQ_OQ>(
             avx._mm256_add_pd(
                 avx._mm256_add_pd(zero, avx._mm256_mul_pd(c[0], zero)),
@@ -494,21 +538,169 @@ mod avx2 {
             avx._mm256_cmp_pd::<_CMP_LE_OQ>(squared(simd, a[0], a[1]), limit),
             avx._mm256_cmp_pd::<_CMP_LE_OQ>(squared(simd, b[0], b[1]), limit),
         );
-        let normal = avx._mm256_and_pd(
-            avx._mm256_cmp_pd::<_CMP_GE_OQ>(major, avx._mm256_set1_pd(f64::MIN_POSITIVE)),
-            avx._mm256_cmp_pd::<_CMP_LE_OQ>(major, avx._mm256_set1_pd(f64::MAX)),
-        );
-        let common =
-            avx._mm256_movemask_pd(avx._mm256_and_pd(avx._mm256_and_pd(finite, bounded), normal));
-        (
-            pulp::cast(clamp(simd, c[0], bounds[0])),
-            pulp::cast(clamp(simd, c[1], bounds[1])),
-            pulp::cast(major),
-            // Bit k of the mask to byte k (shifted by 7k), its lowest bit.
-            ((common as u32).wrapping_mul(0x0020_4081) & 0x0101_0101)
-                .to_le_bytes()
-                .map(|byte| byte != 0),
+        Axes {
+            center: c,
+            a,
+            b,
+            at,
+            bt,
+            la: squared(simd, at[0], at[1]),
+            lb: squared(simd, bt[0], bt[1]),
+            bounded: avx._mm256_and_pd(finite, bounded),
+        }
+    }
+
+    /// Where `x` is in `[f64::MIN_POSITIVE, f64::MAX]` (a mask).
+    #[inline(always)]
+    fn normal(simd: V3, x: __m256d) -> __m256d {
+        let avx = simd.avx;
+        avx._mm256_and_pd(
+            avx._mm256_cmp_pd::<_CMP_GE_OQ>(x, avx._mm256_set1_pd(f64::MIN_POSITIVE)),
+            avx._mm256_cmp_pd::<_CMP_LE_OQ>(x, avx._mm256_set1_pd(f64::MAX)),
         )
+    }
+
+    /// Lane by lane, `[u, v]` of vectors of the lanes' `u` and `v` (two
+    /// shuffles, where lane by lane takes an extraction a value).
+    #[inline(always)]
+    fn pairs(simd: V3, [u, v]: [__m256d; 2]) -> [[f64; 2]; 4] {
+        let avx = simd.avx;
+        // u0 v0 | u2 v2 and u1 v1 | u3 v3.
+        let even: [[f64; 2]; 2] = pulp::cast(avx._mm256_unpacklo_pd(u, v));
+        let odd: [[f64; 2]; 2] = pulp::cast(avx._mm256_unpackhi_pd(u, v));
+        [even[0], odd[0], even[1], odd[1]]
+    }
+
+    /// A mask's lanes as bools.
+    #[inline(always)]
+    fn bools(simd: V3, mask: __m256d) -> [bool; 4] {
+        let bits = simd.avx._mm256_movemask_pd(mask) as u32;
+        // Bit k of the mask to byte k (shifted by 7k), its lowest bit.
+        (bits.wrapping_mul(0x0020_4081) & 0x0101_0101)
+            .to_le_bytes()
+            .map(|byte| byte != 0)
+    }
+
+    #[inline(always)]
+    pub(super) fn center_lanes(
+        simd: V3,
+        quads: &[Quad; 4],
+        level0_texels: (f64, f64),
+        width: f64,
+        bounds: [[f64; 2]; 2],
+    ) -> ([f64; 4], [f64; 4], [f64; 4], [bool; 4]) {
+        let avx = simd.avx;
+        let axes = lane_axes(simd, quads, level0_texels, width);
+        // `la >= lb ? la : lb`: the instruction gives its second operand
+        // where the first is not greater, NaN included (and the squares are
+        // never −0, so equal ones are the same bits).
+        let major = avx._mm256_max_pd(axes.la, axes.lb);
+        let common = avx._mm256_and_pd(axes.bounded, normal(simd, major));
+        (
+            pulp::cast(clamp(simd, axes.center[0], bounds[0])),
+            pulp::cast(clamp(simd, axes.center[1], bounds[1])),
+            pulp::cast(major),
+            bools(simd, common),
+        )
+    }
+
+    /// `footprint::area_footprint_lane` of four quads, where each is common
+    /// (else of no meaning): the same operations in the same order.
+    #[inline(always)]
+    pub(super) fn area_footprint_lanes(
+        simd: V3,
+        quads: &[Quad; 4],
+        level0_texels: (f64, f64),
+        max_level: u32,
+        max_anisotropy: f64,
+        width: f64,
+    ) -> ([Footprint; 4], [bool; 4]) {
+        let (avx, avx2) = (simd.avx, simd.avx2);
+        let axes = lane_axes(simd, quads, level0_texels, width);
+        let (la, lb) = (axes.la, axes.lb);
+        let common = avx._mm256_and_pd(
+            axes.bounded,
+            avx._mm256_and_pd(normal(simd, la), normal(simd, lb)),
+        );
+        // `if la >= lb { (a, b) } else { (b, a) }`, NaN taking the second.
+        let a_major = avx._mm256_cmp_pd::<_CMP_GE_OQ>(la, lb);
+        let pick = |x: __m256d, y: __m256d| avx._mm256_blendv_pd(y, x, a_major);
+        let major = [pick(axes.a[0], axes.b[0]), pick(axes.a[1], axes.b[1])];
+        let minor = [pick(axes.b[0], axes.a[0]), pick(axes.b[1], axes.a[1])];
+        // Where the lanes are common both are normal: `max` is `f64::max`.
+        let squared_length = avx._mm256_max_pd(la, lb);
+        let length = avx._mm256_sqrt_pd(squared_length);
+        let cross = avx._mm256_sub_pd(
+            avx._mm256_mul_pd(axes.at[0], axes.bt[1]),
+            avx._mm256_mul_pd(axes.at[1], axes.bt[0]),
+        );
+        let abs = avx._mm256_andnot_pd(avx._mm256_set1_pd(-0.0), cross);
+        let extent = avx._mm256_max_pd(
+            avx._mm256_div_pd(abs, length),
+            avx._mm256_div_pd(length, avx._mm256_set1_pd(max_anisotropy)),
+        );
+        // The level from the extent's exponent (a positive number's bits
+        // shifted), in the low half of each 64-bit lane, the high half 0.
+        let biased = avx2._mm256_srli_epi64::<52>(avx._mm256_castpd_si256(extent));
+        let level = avx2._mm256_sub_epi32(avx._mm256_set1_epi64x(1023), biased);
+        let level = avx2._mm256_min_epi32(
+            avx2._mm256_max_epi32(level, avx._mm256_setzero_si256()),
+            avx._mm256_set1_epi64x(i64::from(max_level)),
+        );
+        // `footprint::probes`.
+        let texel = avx2._mm256_slli_epi64::<52>(avx2._mm256_sub_epi32(
+            avx._mm256_set1_epi64x(1023),
+            avx2._mm256_min_epi32(level, avx._mm256_set1_epi64x(1022)),
+        ));
+        let spacing = avx._mm256_max_pd(extent, avx._mm256_castsi256_pd(texel));
+        let cap_ceil = crate::footprint::ceiling_of_cap(max_anisotropy);
+        let ratio = avx._mm256_min_pd(
+            avx._mm256_div_pd(length, spacing),
+            avx._mm256_set1_pd(cap_ceil),
+        );
+        // The ratio is in (0, 64]: its truncation is `as u32`'s.
+        let whole = avx._mm256_round_pd::<{ _MM_FROUND_TO_ZERO | _MM_FROUND_NO_EXC }>(ratio);
+        let below = avx._mm256_cmp_pd::<_CMP_LT_OQ>(
+            whole,
+            avx._mm256_sub_pd(ratio, avx._mm256_mul_pd(avx._mm256_set1_pd(1e-9), ratio)),
+        );
+        let one = avx._mm256_set1_pd(1.0);
+        let probes =
+            avx._mm256_max_pd(avx._mm256_add_pd(whole, avx._mm256_and_pd(below, one)), one);
+        // `footprint::lod_of_squared`, whose root is `length`.
+        let bits = avx._mm256_castpd_si256(length);
+        let exponent = avx._mm256_sub_pd(
+            avx._mm256_castsi256_pd(avx2._mm256_or_si256(
+                avx2._mm256_srli_epi64::<52>(bits),
+                avx._mm256_set1_epi64x(0x4330_0000_0000_0000),
+            )),
+            avx._mm256_set1_pd(TWO_52),
+        );
+        let mantissa = avx._mm256_castsi256_pd(avx2._mm256_or_si256(
+            avx2._mm256_and_si256(bits, avx._mm256_set1_epi64x((1i64 << 52) - 1)),
+            avx._mm256_set1_epi64x(1023 << 52),
+        ));
+        let log2 = avx._mm256_add_pd(
+            avx._mm256_sub_pd(exponent, avx._mm256_set1_pd(1023.0)),
+            avx._mm256_sub_pd(mantissa, one),
+        );
+        let negated = avx._mm256_xor_pd(log2, avx._mm256_set1_pd(-0.0));
+        let lod: [f64; 4] = pulp::cast(clamp(simd, negated, [0.0, max_level as f64]));
+        let limit = [-CENTER_LIMIT, CENTER_LIMIT];
+        let center = pairs(simd, axes.center.map(|c| clamp(simd, c, limit)));
+        let (major, minor) = (pairs(simd, major), pairs(simd, minor));
+        let level: [u64; 4] = pulp::cast(level);
+        let probes: [i32; 4] = pulp::cast(avx._mm256_cvttpd_epi32(probes));
+        let footprints = std::array::from_fn(|k| Footprint {
+            center: center[k],
+            major: major[k],
+            minor: minor[k],
+            level: level[k] as u32,
+            probes: probes[k] as u32,
+            lod: lod[k],
+            max_anisotropy,
+        });
+        (footprints, bools(simd, common))
     }
 }
 
@@ -772,6 +964,32 @@ mod tests {
             prop_assert!(same(wide.1, plain.1), "v {:?} vs {:?}", wide.1, plain.1);
             prop_assert!(same(wide.2, plain.2), "major {:?} vs {:?}", wide.2, plain.2);
             prop_assert_eq!(wide.3, plain.3);
+        }
+    }
+
+    proptest! {
+        /// `area_footprint_lanes` in the AVX2 build is the loop's: the same
+        /// lanes common, and where common the same footprints, bit for bit,
+        /// on any level count, cap and width.
+        #[test]
+        fn area_footprint_lanes_are_the_loop(
+            quads in quads(),
+            texels in prop::array::uniform2(1.0f64..1e7),
+            max_level in 0u32..30,
+            cap in prop_oneof![Just(32.0), Just(1.0), 1.0f64..64.0],
+            width in prop_oneof![Just(1.0), 0.0f64..4.0],
+        ) {
+            let level0 = (texels[0], texels[1]);
+            let (wide, plain) =
+                both(|isa| area_footprint_lanes(isa, &quads, level0, max_level, cap, width));
+            prop_assert_eq!(wide.1, plain.1);
+            let bits = |f: &crate::footprint::Footprint| {
+                let pairs = [f.center, f.major, f.minor].map(|v| v.map(f64::to_bits));
+                (pairs, f.level, f.probes, f.lod.to_bits(), f.max_anisotropy.to_bits())
+            };
+            for k in (0..4).filter(|&k| plain.1[k]) {
+                prop_assert_eq!(bits(&wide.0[k]), bits(&plain.0[k]), "lane {}", k);
+            }
         }
     }
 
