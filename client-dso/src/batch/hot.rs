@@ -361,30 +361,35 @@ fn run_in<const KIND: u8>(
         &lanes.lod[from..],
         &lanes.common[from..],
     );
+    let isa = crate::wide::isa();
+    // Whole blocks side by side where they can be; else their lookups one
+    // by one, until one's texels lie elsewhere. (As chunks: no length to
+    // check per block.)
+    let blocks = (u.as_chunks::<BLOCK>().0.iter())
+        .zip(v.as_chunks::<BLOCK>().0)
+        .zip(lod.as_chunks::<BLOCK>().0)
+        .zip(common.as_chunks::<BLOCK>().0)
+        .zip(out.as_chunks_mut::<BLOCK>().0);
     let mut done = 0;
-    while done < quads.len() {
-        // A whole block side by side when it can be; else its lookups one
-        // by one, until one's texels lie elsewhere.
-        let end = done + BLOCK;
-        if let (Some(u), Some(v), Some(l), Some(k), Some(o)) = (
-            u[done..].first_chunk(),
-            v[done..].first_chunk(),
-            lod[done..].first_chunk(),
-            common[done..].first_chunk(),
-            out[done..].first_chunk_mut::<BLOCK>(),
-        ) && isotropic_block::<KIND>(hot, settings.output, Centers { u, v }, l, k, o)
-        {
-            done = end;
-            continue;
-        }
-        for at in done..end.min(quads.len()) {
-            let lane = ([u[at], v[at]], lod[at], common[at]);
-            let step = isotropic::<KIND>(hot, texture, settings, &quads[at], lane);
-            if let Some(done) = record(at, step, &mut out[at]) {
-                return (done, nonfinite);
+    for ((((u, v), l), k), o) in blocks {
+        let center = Centers { u, v };
+        if !isotropic_block::<KIND>(hot, isa, settings.output, center, l, k, o) {
+            for (j, out) in o.iter_mut().enumerate() {
+                let lane = ([u[j], v[j]], l[j], k[j]);
+                let step = isotropic::<KIND>(hot, texture, settings, &quads[done + j], lane);
+                if let Some(done) = record(done + j, step, out) {
+                    return (done, nonfinite);
+                }
             }
         }
-        done = end;
+        done += BLOCK;
+    }
+    for at in done..quads.len() {
+        let lane = ([u[at], v[at]], lod[at], common[at]);
+        let step = isotropic::<KIND>(hot, texture, settings, &quads[at], lane);
+        if let Some(done) = record(at, step, &mut out[at]) {
+            return (done, nonfinite);
+        }
     }
     (quads.len(), nonfinite)
 }
@@ -407,6 +412,7 @@ struct Centers<'c> {
 #[inline(always)]
 fn isotropic_block<const KIND: u8>(
     hot: &Held<'_>,
+    isa: crate::wide::Isa,
     output: Output,
     center: Centers<'_>,
     lod: &[f64; BLOCK],
@@ -427,15 +433,16 @@ fn isotropic_block<const KIND: u8>(
     if !same {
         return false;
     }
-    if output == Output::Linear && decoded_block::<KIND>(hot, level, center, lod, out) {
+    if output == Output::Linear && decoded_block::<KIND>(hot, isa, level, center, lod, out) {
         return true;
     }
     if KIND == POINT {
-        return point_block(hot, level, center, output, out);
+        return point_block(hot, isa, level, center, output, out);
     }
     if KIND == BILINEAR {
         let finished = blend_block(
             hot,
+            isa,
             level,
             center,
             #[inline(always)]
@@ -448,6 +455,7 @@ fn isotropic_block<const KIND: u8>(
     let reads_finer = weight.iter().any(|&w| w > 0.0);
     let finished = blend_block(
         hot,
+        isa,
         level,
         center,
         #[inline(always)]
@@ -458,6 +466,7 @@ fn isotropic_block<const KIND: u8>(
             }
             blend_block(
                 hot,
+                isa,
                 level + 1,
                 center,
                 #[inline(always)]
@@ -476,6 +485,7 @@ fn isotropic_block<const KIND: u8>(
 #[inline(always)]
 fn decoded_block<const KIND: u8>(
     hot: &Held<'_>,
+    isa: crate::wide::Isa,
     level: u32,
     center: Centers<'_>,
     lod: &[f64; BLOCK],
@@ -489,7 +499,6 @@ fn decoded_block<const KIND: u8>(
     if !decoded(level) || (KIND == TRILINEAR && !decoded(level + 1)) {
         return false;
     }
-    let isa = crate::wide::isa();
     let (offset, n) = if KIND == POINT {
         (0.0, 1.0)
     } else {
@@ -498,6 +507,7 @@ fn decoded_block<const KIND: u8>(
     let read = |level: u32| {
         locate_block(
             hot,
+            isa,
             level,
             center,
             (offset, n),
@@ -695,13 +705,13 @@ impl<'h, 'a> Located<'h, 'a> {
 #[inline(always)]
 fn locate_block<'h, 'a, R>(
     hot: &'h Held<'a>,
+    isa: crate::wide::Isa,
     level: u32,
     center: Centers<'_>,
     (offset, n): (f64, f64),
     read: impl FnOnce(&Located<'h, 'a>) -> Option<R>,
 ) -> Option<R> {
     let first = held(hot, level, 0)?;
-    let isa = crate::wide::isa();
     let (u, v) = (center.u, center.v);
     let placed = crate::wide::place_block(
         isa,
@@ -758,6 +768,7 @@ fn locate_block<'h, 'a, R>(
 #[inline(always)]
 fn point_block(
     hot: &Held<'_>,
+    isa: crate::wide::Isa,
     level: u32,
     center: Centers<'_>,
     output: Output,
@@ -765,6 +776,7 @@ fn point_block(
 ) -> bool {
     let texels = locate_block(
         hot,
+        isa,
         level,
         center,
         (0.0, 1.0),
@@ -848,12 +860,14 @@ impl Blended<'_, '_, '_> {
 #[inline(always)]
 fn blend_block<'h, 'a, R>(
     hot: &'h Held<'a>,
+    isa: crate::wide::Isa,
     level: u32,
     center: Centers<'_>,
     then: impl FnOnce(&Blended<'_, 'h, 'a>) -> R,
 ) -> Option<R> {
     locate_block(
         hot,
+        isa,
         level,
         center,
         (0.5, 2.0),
