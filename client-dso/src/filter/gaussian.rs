@@ -9,7 +9,10 @@
 //! falls to zero at the rim.
 //!
 //! Work is bounded by the ellipse's area plus its rows, at the level where
-//! its widened minor axis spans one to two texels.
+//! its widened minor axis spans one to two texels. An ellipse whose box of
+//! texel centres is at most [`SMALL`] texels each way (a magnified or barely
+//! minified texture's) weighs every texel of that box, each r² from its own
+//! offsets; a larger one the span of each row, r² by differences along it.
 
 use std::borrow::Borrow;
 
@@ -270,22 +273,30 @@ impl Ellipse {
     }
 
     /// One tile when the bounding box fits one (as [`Window::new`] reads
-    /// it); otherwise the tiles holding each row's span, read texel by texel.
+    /// it); otherwise the tiles holding the texels [`Ellipse::weigh`] reads,
+    /// read texel by texel: the whole box's when it is small, each row's
+    /// span's when not.
     pub(super) fn touch(&self, layout: &Pyramid, f: &mut impl FnMut(u32, u64, u64)) {
         if let Plan::One { x, y, .. } = source::plan(layout, self.level, self.rect) {
             return f(self.level, x, y);
         }
-        self.spans(|j, i0, i1, _| {
-            let row = TexelRect {
-                x0: i0,
-                y0: j,
-                x1: i1,
-                y1: j + 1,
-            };
-            for (x, y) in layout.tiles_covering(self.level, row).iter() {
+        if let Some(small) = self.small() {
+            for (x, y) in layout.tiles_covering(self.level, small).iter() {
                 f(self.level, x, y);
             }
-        });
+        } else {
+            self.spans(|j, i0, i1, _| {
+                let row = TexelRect {
+                    x0: i0,
+                    y0: j,
+                    x1: i1,
+                    y1: j + 1,
+                };
+                for (x, y) in layout.tiles_covering(self.level, row).iter() {
+                    f(self.level, x, y);
+                }
+            });
+        }
         let (i, j) = self.nearest();
         let unit = TexelRect {
             x0: i,
@@ -335,17 +346,36 @@ impl Ellipse {
         // weights' total is the alpha sum plus what translucent texels'
         // weights lack of it (see `Sums`).
         let mut sums: Sums = ([0.0f32; 4], 0.0f32);
-        self.spans(
-            #[inline(always)]
-            |j, i0, i1, dy| {
-                let dx = i0 as f64 + 0.5 - self.center[0];
-                // r² along the row by differences: going from dx to dx + 1 adds
-                // ca (2 dx + 1) + cb dy, which itself grows by 2 ca.
-                let r2 = (ca * dx + cb * dy) * dx + cc * dy * dy;
-                let step = ca * (2.0 * dx + 1.0) + cb * dy;
-                sums = weigh_row(row(j, i0, i1), (r2, step, 2.0 * ca), sums);
-            },
-        );
+        if let Some(TexelRect { x0, y0, x1, y1 }) = self.small() {
+            // Every texel of the box, r² from its own offsets (those outside
+            // weigh 0): no spans' square roots, and rows and texels of a
+            // count the same for the lookups of a grid.
+            let dx = x0 as f64 + 0.5 - self.center[0];
+            for j in y0..y1 {
+                let dy = j as f64 + 0.5 - self.center[1];
+                let radii = Direct {
+                    dx,
+                    ca,
+                    row: (cb * dy, cc * dy * dy),
+                };
+                sums = weigh_row(row(j, x0, x1), radii, sums);
+            }
+        } else {
+            self.spans(
+                #[inline(always)]
+                |j, i0, i1, dy| {
+                    let dx = i0 as f64 + 0.5 - self.center[0];
+                    // r² along the row by differences: going from dx to dx + 1 adds
+                    // ca (2 dx + 1) + cb dy, which itself grows by 2 ca.
+                    let radii = Differences {
+                        r2: (ca * dx + cb * dy) * dx + cc * dy * dy,
+                        step: ca * (2.0 * dx + 1.0) + cb * dy,
+                        bend: 2.0 * ca,
+                    };
+                    sums = weigh_row(row(j, i0, i1), radii, sums);
+                },
+            );
+        }
         let (sum, lacking) = sums;
         let total = sum[3] + lacking;
         if !(total > 0.0 && total < f32::INFINITY) {
@@ -353,6 +383,70 @@ impl Ellipse {
             return decode(texel(i, j));
         }
         sum.map(|s| s / total)
+    }
+
+    /// The texels whose centres lie within the ellipse's bounding box
+    /// (`rect` less the texel it adds at each side), when it is at most
+    /// [`SMALL`] texels across each way, as a magnified or barely minified
+    /// texture's are: then every texel of it is weighed (its r² from its
+    /// own offsets) rather than the spans of its rows.
+    #[inline(always)]
+    fn small(&self) -> Option<TexelRect> {
+        let r = self.rect;
+        // (`lo ≤ hi`: the difference as unsigned is their distance.)
+        let fits = |lo: i64, hi: i64| hi.wrapping_sub(lo) as u64 <= SMALL + 2;
+        (fits(r.x0, r.x1) & fits(r.y0, r.y1)).then(|| TexelRect {
+            x0: r.x0.saturating_add(1),
+            y0: r.y0.saturating_add(1),
+            x1: r.x1.saturating_sub(1),
+            y1: r.y1.saturating_sub(1),
+        })
+    }
+}
+
+/// The widest and tallest box whose texels are all weighed (see
+/// [`Ellipse::small`]): the round ellipse of variance 1, the
+/// reconstruction's, spans 2 (its centres within one texel of the centre).
+const SMALL: u64 = 4;
+
+/// The r² of a row's texels, one after the other.
+trait Radii {
+    fn next(&mut self) -> f64;
+}
+
+/// r² by differences (see [`Ellipse::weigh`]).
+#[derive(Clone, Copy)]
+struct Differences {
+    r2: f64,
+    step: f64,
+    bend: f64,
+}
+
+impl Radii for Differences {
+    #[inline(always)]
+    fn next(&mut self) -> f64 {
+        let r2 = self.r2;
+        self.r2 += self.step;
+        self.step += self.bend;
+        r2
+    }
+}
+
+/// r² of each texel from its own offset `dx` (growing by 1), `row` the terms
+/// of the row's `dy`: `(ca dx + cb dy) dx + cc dy²`.
+#[derive(Clone, Copy)]
+struct Direct {
+    dx: f64,
+    ca: f64,
+    row: (f64, f64),
+}
+
+impl Radii for Direct {
+    #[inline(always)]
+    fn next(&mut self) -> f64 {
+        let dx = self.dx;
+        self.dx += 1.0;
+        (self.ca * dx + self.row.0) * dx + self.row.1
     }
 }
 
@@ -362,24 +456,22 @@ impl Ellipse {
 /// and no total is kept beside the alpha sum for the map's opaque texels.
 type Sums = ([f32; 4], f32);
 
-/// `sums` with a row's texels added, `r2` the first texel's r², growing by
-/// `step`, which grows by `bend`. Opaque texels are decoded here; from the
-/// first translucent one on the row goes to [`weigh_translucent`], so that
-/// the loop holds no call (around which its sums would be kept in memory).
+/// `sums` with a row's texels added, `radii` their r². Opaque texels are
+/// decoded here; from the first translucent one on the row goes to
+/// [`weigh_translucent`], so that the loop holds no call (around which its
+/// sums would be kept in memory).
 #[inline(always)]
 fn weigh_row(
     mut texels: impl Iterator<Item = impl Borrow<[u8; 4]>>,
-    (mut r2, mut step, bend): (f64, f64, f64),
+    mut radii: impl Radii,
     (mut sum, lacking): Sums,
 ) -> Sums {
     while let Some(p) = texels.next() {
         // Read by reference, byte by byte (a copy is one load, then shifts).
         let p = p.borrow();
-        let w = weight(r2) as f32;
-        r2 += step;
-        step += bend;
+        let w = weight(radii.next()) as f32;
         if p[3] != 255 {
-            return weigh_translucent(*p, w, texels, (r2, step, bend), (sum, lacking));
+            return weigh_translucent(*p, w, texels, radii, (sum, lacking));
         }
         // `decode` of an opaque texel.
         let p = [
@@ -402,7 +494,7 @@ fn weigh_translucent(
     p: [u8; 4],
     w: f32,
     texels: impl Iterator<Item = impl Borrow<[u8; 4]>>,
-    (mut r2, mut step, bend): (f64, f64, f64),
+    mut radii: impl Radii,
     (mut sum, mut lacking): Sums,
 ) -> Sums {
     let mut add = |p: [u8; 4], w: f32| {
@@ -414,9 +506,7 @@ fn weigh_translucent(
     };
     add(p, w);
     for p in texels {
-        let w = weight(r2) as f32;
-        r2 += step;
-        step += bend;
+        let w = weight(radii.next()) as f32;
         add(*p.borrow(), w);
     }
     (sum, lacking)
