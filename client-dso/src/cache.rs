@@ -68,7 +68,7 @@ impl Tile {
         before < decode_after && before.saturating_add(lookups) >= decode_after
     }
 
-    /// Memory the tile holds: texels, row integrals once made (16 times the
+    /// Memory the tile holds: texels, row integrals once made (32 times the
     /// texels: a box lookup's cost is then per row, not per texel), and its
     /// texels decoded once they are (4 times).
     fn bytes(&self) -> usize {

@@ -12,11 +12,21 @@
 //! exactly those of weighing each texel by the area of it the polygon covers
 //! (see `coverage`, the reference the tests hold this to), up to rounding.
 //!
-//! The table is in `f64`: `G` grows with the square of the row's length (to
-//! about 35,000 across a tile), and differences of nearby values of it are
-//! what the sums are made of. It holds 16 times the tile's bytes (two
-//! values of 4 channels of 8 bytes per texel); `F` saves a steep edge's
-//! step reading and decoding the texel, and costs half of that.
+//! An edge within one column of texels (a steep edge of a quad upright on
+//! the texture) reads `F` at the column's two corners only, and the rows it
+//! crosses whole add up to sums down the column: two more tables, of `F`
+//! summed down each column of corners and of `F` weighted by its row index
+//! summed so, give them in one step whatever their number (the edge's
+//! position across the texel moves linearly with the row, hence the
+//! weighted sums).
+//!
+//! The tables are in `f64`: `G` grows with the square of the row's length
+//! (to about 35,000 across a tile), the weighted column sums with the cube
+//! of the side (to about 2^23), and differences of nearby values of them are
+//! what the sums are made of. They hold 32 times the tile's bytes (four
+//! tables of 4 channels of 8 bytes per texel corner, a quarter each): `F`
+//! saves a steep edge's step reading and decoding the texel, the column
+//! tables a steep edge's steps through its whole rows.
 
 use super::round::floor;
 use crate::colour::decode;
@@ -64,6 +74,13 @@ pub struct RowIntegrals {
     sums: Box<[[f64; 4]]>,
     /// `G` at the corners.
     integrals: Box<[[f64; 4]]>,
+    /// Down each column of corners, `F` summed over the rows above (row
+    /// `r` of `side + 1` rows holds the sum over rows `0..r`), and the same
+    /// sum with each row's `F` weighted by its index: an edge within one
+    /// column of texels crosses its whole rows in one step, whatever their
+    /// number.
+    column_sums: Box<[[f64; 4]]>,
+    column_moments: Box<[[f64; 4]]>,
 }
 
 impl RowIntegrals {
@@ -93,12 +110,29 @@ impl RowIntegrals {
         // the rows it has; the rest stay zero, as missing texels read.
         sums.resize(corners, [0.0; 4]);
         integrals.resize(corners, [0.0; 4]);
+        let stride = side + 1;
+        let mut column_sums = vec![[0.0f64; 4]; stride * stride];
+        let mut column_moments = vec![[0.0f64; 4]; stride * stride];
+        for (r, row) in sums.chunks_exact(stride).enumerate() {
+            let weight = r as f64;
+            let (above, below) = column_sums.split_at_mut((r + 1) * stride);
+            let (moments_above, moments_below) = column_moments.split_at_mut((r + 1) * stride);
+            let (p, m) = (&above[r * stride..], &moments_above[r * stride..]);
+            for (k, f) in row.iter().enumerate() {
+                for c in 0..4 {
+                    below[k][c] = p[k][c] + f[c];
+                    moments_below[k][c] = m[k][c] + weight * f[c];
+                }
+            }
+        }
         RowIntegrals {
             side,
             side_f64: side as f64,
-            stride_f64: (side + 1) as f64,
+            stride_f64: stride as f64,
             sums: sums.into_boxed_slice(),
             integrals: integrals.into_boxed_slice(),
+            column_sums: column_sums.into_boxed_slice(),
+            column_moments: column_moments.into_boxed_slice(),
         }
     }
 
@@ -106,6 +140,8 @@ impl RowIntegrals {
     pub fn bytes(&self) -> usize {
         std::mem::size_of_val(&*self.sums)
             + std::mem::size_of_val(&*self.integrals)
+            + std::mem::size_of_val(&*self.column_sums)
+            + std::mem::size_of_val(&*self.column_moments)
             + std::mem::size_of::<RowIntegrals>()
     }
 
@@ -244,9 +280,10 @@ impl RowIntegrals {
     /// taking `sign`) within the column of texels from `column` (whole, in
     /// `[0, side)`) to `column + 1`, over pixel rows `rows`: in each row,
     /// the rise times `F` midway up the row's stretch, which on a stretch
-    /// within one texel is its mean. The same sums as the row plan's up to
-    /// rounding (`F` midway is reached from the edge's lower end here, from
-    /// the stretch's ends there).
+    /// within one texel is its mean; the first and last rows one by one,
+    /// the rows between at once from the column tables. The same sums as
+    /// the row plan's up to rounding (`F` midway is reached from the edge's
+    /// lower end here, from the stretch's ends there).
     #[inline(always)]
     fn edge_in_column(
         &self,
@@ -286,25 +323,51 @@ impl RowIntegrals {
         else {
             return;
         };
-        if let Some((first, mut rest)) = body.split_at_checked(stride) {
+        if let Some((first, _)) = body.split_at_checked(stride) {
             in_part(first, rows.start as f64, &mut acc);
-            // The rows between, crossed whole: a rise of 1, and the midpoint
-            // a row higher `dxdy` further along. (Rows split off one by one:
-            // `chunks_exact` divides to count them.)
-            let mut x = across + (rows.start as f64 + 1.5 - lo[1]) * dxdy;
-            while let Some((row, next)) = rest.split_at_checked(stride) {
-                rest = next;
-                let (f0, f1) = (row[c], row[c + 1]);
-                for k in 0..4 {
-                    acc[k] += f0[k] + x * (f1[k] - f0[k]);
-                }
-                x += dxdy;
-            }
+            // The rows between, `a..b`, crossed whole: a rise of 1, and the
+            // midpoint `x_r = x_a + (r − a)·dxdy` across the texel.
+            let (a, b) = (rows.start + 1, rows.end - 1);
+            let x_a = across + (rows.start as f64 + 1.5 - lo[1]) * dxdy;
+            acc = self.whole_rows_in_column(acc, (a, b), c, (x_a, dxdy));
         }
         in_part(last, (rows.end - 1) as f64, &mut acc);
         for k in 0..4 {
             sum[k] += sign * acc[k];
         }
+    }
+
+    /// `acc` plus the sum over rows `a..b` of `F` at `x_r = x_a + (r −
+    /// a)·dxdy` across the texel from corner `c`, `f0_r + x_r·(f1_r − f0_r)`,
+    /// from the columns' sums, with `Σ (r − a)·g_r = Σ r·g_r − a·Σ g_r`.
+    #[inline(always)]
+    fn whole_rows_in_column(
+        &self,
+        mut acc: [f64; 4],
+        (a, b): (usize, usize),
+        c: usize,
+        (x_a, dxdy): (f64, f64),
+    ) -> [f64; 4] {
+        let stride = self.side + 1;
+        // A column table's values at corners `c` and `c + 1` of row `r`.
+        let at = |table: &[[f64; 4]], r: usize| match table.get(r * stride + c..) {
+            Some([left, right, ..]) => (*left, *right),
+            _ => ([0.0; 4], [0.0; 4]),
+        };
+        let (sums_a, sums_b) = (at(&self.column_sums, a), at(&self.column_sums, b));
+        let (moments_a, moments_b) = (at(&self.column_moments, a), at(&self.column_moments, b));
+        let a = a as f64;
+        for (k, acc) in acc.iter_mut().enumerate() {
+            // Σ f0_r and Σ f1_r over the rows; their difference is the
+            // column's texels summed, `Σ (f1_r − f0_r)`.
+            let (f0, f1) = (sums_b.0[k] - sums_a.0[k], sums_b.1[k] - sums_a.1[k]);
+            let texels = f1 - f0;
+            // Σ r·(f1_r − f0_r), then Σ (r − a)·(f1_r − f0_r).
+            let weighted = (moments_b.1[k] - moments_a.1[k]) - (moments_b.0[k] - moments_a.0[k]);
+            let moment = weighted - a * texels;
+            *acc += f0 + x_a * texels + dxdy * moment;
+        }
+        acc
     }
 
     /// One edge's part of [`RowIntegrals::boundary`]: row by row, the rise
@@ -534,7 +597,11 @@ mod tests {
     const SIDE: usize = 12;
 
     fn texels(seed: u64) -> Vec<u8> {
-        (0..SIDE * SIDE)
+        texels_of(seed, SIDE)
+    }
+
+    fn texels_of(seed: u64, side: usize) -> Vec<u8> {
+        (0..side * side)
             .flat_map(|k| {
                 let h = (k as u64 ^ seed).wrapping_mul(0x9E37_79B9_7F4A_7C15);
                 let a = (h >> 56) as u8;
@@ -652,6 +719,31 @@ mod tests {
                 // Past the column's right border by `out`, the edge is planned.
                 let beyond = upwards([x(0.5), p[1]], [x(1.0 + out), q[1]]).expect("not level");
                 prop_assert_eq!(table.column_of(beyond), None);
+            }
+        }
+
+        /// The same in a tile of the cache's size, where the columns'
+        /// weighted sums reach about 2^23 (and their differences lose the
+        /// most to rounding): the in-column walk's sums stay within 1e-7 of
+        /// the general walk's, far below what an f32 mean over the texels a
+        /// box reads (at least one) can show.
+        #[test]
+        fn the_walk_in_a_column_is_the_general_walk_in_a_whole_tile(
+            seed in any::<u64>(),
+            column in 0..256usize,
+            across in prop::array::uniform2(0.0f64..=1.0),
+            ys in prop::array::uniform2(0.0f64..256.0),
+        ) {
+            const TILE: usize = 256;
+            let table = RowIntegrals::new(&texels_of(seed, TILE), TILE);
+            let x = |t: f64| column as f64 + t;
+            let (p, q) = ([x(across[0]), ys[0]], [x(across[1]), ys[1]]);
+            let whole = Extent::WHOLE.within(TILE);
+            let (mut got, mut want) = ([0.0f64; 4], [0.0f64; 4]);
+            table.edge_inside(p, q, &mut got);
+            table.edge::<false>(whole, p, q, &mut want);
+            for k in 0..4 {
+                prop_assert!((got[k] - want[k]).abs() <= 1e-7, "{:?} vs {:?}", got, want);
             }
         }
 
