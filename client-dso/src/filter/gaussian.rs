@@ -469,7 +469,7 @@ fn weigh_row(
     while let Some(p) = texels.next() {
         // Read by reference, byte by byte (a copy is one load, then shifts).
         let p = p.borrow();
-        let w = weight(radii.next()) as f32;
+        let w = weight(radii.next());
         if p[3] != 255 {
             return weigh_translucent(*p, w, texels, radii, (sum, lacking));
         }
@@ -506,7 +506,7 @@ fn weigh_translucent(
     };
     add(p, w);
     for p in texels {
-        let w = weight(radii.next()) as f32;
+        let w = weight(radii.next());
         add(*p.borrow(), w);
     }
     (sum, lacking)
@@ -537,9 +537,12 @@ fn index_small(x: f64) -> i64 {
 const STEPS: usize = 2048;
 
 /// `exp(−ALPHA r²) − exp(−ALPHA)` at `r² = k / STEPS` and its slope per
-/// step there, read at the nearest knot along its tangent (within 1.2e-7 of
-/// the exponentials, as linear interpolation between knots is: a call to
-/// `exp` per texel cost more than the rest of the texel's work). Knots past
+/// step there, read at the nearest knot along its tangent: a call to `exp`
+/// per texel cost more than the rest of the texel's work. In `f32`, as the
+/// sums are: within 1.7e-7 of the exponentials (a table of `f64` was within
+/// 1.2e-7, 1.5e-7 once its weight was made `f32`), half the memory, and
+/// the last steps from the table to the sums `f32` arithmetic, with no
+/// conversion between. Knots past
 /// `STEPS` are never read: they make the table a power of two long, so that
 /// masking the index bounds it. Values and slopes are in two arrays, so that
 /// a knot's index addresses both without a shift.
@@ -549,8 +552,8 @@ static WEIGHTS: Weights = weights();
 const KNOTS: usize = 2 * STEPS;
 
 struct Weights {
-    value: [f64; KNOTS],
-    slope: [f64; KNOTS],
+    value: [f32; KNOTS],
+    slope: [f32; KNOTS],
 }
 
 /// The weight of a texel centre at `r²`: zero from the rim out, so that a
@@ -560,7 +563,7 @@ struct Weights {
 /// reads the first knot, as 0 does, so no lower clamp is needed. (NaN, which
 /// does not occur, would read the rim's zero.)
 #[inline(always)]
-fn weight(r2: f64) -> f64 {
+fn weight(r2: f64) -> f32 {
     const ROUND: f64 = 6_755_399_441_055_744.0;
     let x = r2.min(1.0) * STEPS as f64;
     // The nearest knot: adding 1.5 · 2^52 rounds x to an integer, which is
@@ -568,7 +571,7 @@ fn weight(r2: f64) -> f64 {
     // STEPS: the mask changes nothing, but for the compiler bounds it.
     let y = x + ROUND;
     let k = y.to_bits() as usize & (KNOTS - 1);
-    WEIGHTS.value[k] + WEIGHTS.slope[k] * (x - (y - ROUND))
+    WEIGHTS.value[k] + WEIGHTS.slope[k] * (x - (y - ROUND)) as f32
 }
 
 /// `e^−x` for `x ∈ [0, ALPHA]`, by its series (`exp` is not `const`).
@@ -591,8 +594,8 @@ const fn weights() -> Weights {
     let mut k = 0;
     while k <= STEPS {
         let e = exp_neg(ALPHA * k as f64 / STEPS as f64);
-        table.value[k] = e - rim;
-        table.slope[k] = -ALPHA / STEPS as f64 * e;
+        table.value[k] = (e - rim) as f32;
+        table.slope[k] = (-ALPHA / STEPS as f64 * e) as f32;
         k += 1;
     }
     // Exactly zero at the rim, where every r² ≥ 1 lands.
@@ -610,7 +613,8 @@ mod tests {
         #[test]
         fn weights_are_the_exponential(r2 in 0.0f64..1.0) {
             let want = (-ALPHA * r2).exp() - (-ALPHA).exp();
-            prop_assert!((weight(r2) - want).abs() <= 1.2e-7, "{} vs {}", weight(r2), want);
+            let got = f64::from(weight(r2));
+            prop_assert!((got - want).abs() <= 1.7e-7, "{} vs {}", got, want);
             prop_assert!(weight(r2) >= 0.0);
         }
     }
@@ -683,12 +687,19 @@ mod tests {
     #[test]
     fn weights_fall_to_zero_at_the_rim() {
         assert_eq!(WEIGHTS.value[STEPS], 0.0);
-        assert!((WEIGHTS.value[0] - (1.0 - (-ALPHA).exp())).abs() < 1e-15);
+        assert!((f64::from(WEIGHTS.value[0]) - (1.0 - (-ALPHA).exp())).abs() < 6e-8);
         assert!(weight(1.0 - 1e-12) < 1e-9);
+        // The bound the table's documentation gives, over a fine sweep
+        // (its worst there is 1.66e-7).
+        let worst = (0..=1_000_000)
+            .map(|k| k as f64 / 1e6)
+            .map(|r2| (f64::from(weight(r2)) - ((-ALPHA * r2).exp() - (-ALPHA).exp())).abs())
+            .fold(0.0, f64::max);
+        assert!(worst <= 1.7e-7, "{worst:e}");
         for outside in [1.0, 1.0 + 1e-12, 1.5, 1e300, f64::INFINITY] {
             assert_eq!(weight(outside), 0.0, "r² = {outside}");
         }
         // Rounding below zero: the first knot, along its tangent.
-        assert!((weight(-1e-12) - WEIGHTS.value[0]).abs() < 1e-11);
+        assert_eq!(weight(-1e-12), WEIGHTS.value[0]);
     }
 }
