@@ -684,18 +684,22 @@ mod tests {
         }
     }
 
+    /// The bound [`WEIGHTS`] states, over a fine sweep (whose worst is
+    /// 1.66e-7).
     #[test]
-    fn weights_fall_to_zero_at_the_rim() {
-        assert_eq!(WEIGHTS.value[STEPS], 0.0);
-        assert!((f64::from(WEIGHTS.value[0]) - (1.0 - (-ALPHA).exp())).abs() < 6e-8);
-        assert!(weight(1.0 - 1e-12) < 1e-9);
-        // The bound the table's documentation gives, over a fine sweep
-        // (its worst there is 1.66e-7).
+    fn weights_stay_within_their_bound() {
         let worst = (0..=1_000_000)
             .map(|k| k as f64 / 1e6)
             .map(|r2| (f64::from(weight(r2)) - ((-ALPHA * r2).exp() - (-ALPHA).exp())).abs())
             .fold(0.0, f64::max);
         assert!(worst <= 1.7e-7, "{worst:e}");
+    }
+
+    #[test]
+    fn weights_fall_to_zero_at_the_rim() {
+        assert_eq!(WEIGHTS.value[STEPS], 0.0);
+        assert!((f64::from(WEIGHTS.value[0]) - (1.0 - (-ALPHA).exp())).abs() < 6e-8);
+        assert!(weight(1.0 - 1e-12) < 1e-9);
         for outside in [1.0, 1.0 + 1e-12, 1.5, 1e300, f64::INFINITY] {
             assert_eq!(weight(outside), 0.0, "r² = {outside}");
         }
