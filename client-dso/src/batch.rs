@@ -804,6 +804,7 @@ impl BatchTiles {
             side_f64: layout.tile_side() as f64,
             texels: &tile.texels[..],
             decoded: tile.decoded(),
+            opaque: tile.opaque(),
         })
     }
 

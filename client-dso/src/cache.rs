@@ -37,6 +37,8 @@ pub struct Tile {
     decoded: OnceLock<Box<[[f32; 4]]>>,
     /// Lookups batches have read from the tile while it was hot.
     served: AtomicU64,
+    /// Whether every texel's alpha is 255, as a map's tiles mostly are.
+    opaque: bool,
 }
 
 impl Tile {
@@ -44,11 +46,17 @@ impl Tile {
         Tile {
             key,
             side,
-            texels,
             integrals: OnceLock::new(),
             decoded: OnceLock::new(),
             served: AtomicU64::new(0),
+            opaque: texels.chunks_exact(4).all(|p| p[3] == 255),
+            texels,
         }
+    }
+
+    /// Whether every texel is opaque.
+    pub fn opaque(&self) -> bool {
+        self.opaque
     }
 
     /// The tile's row integrals, if they have been made.
@@ -391,6 +399,20 @@ fn shard_of(key: &TileKey) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_tile_is_opaque_when_every_alpha_is_255() {
+        let key = TileKey {
+            texture: 1,
+            level: 0,
+            x: 0,
+            y: 0,
+        };
+        let mut texels = vec![255u8; 4 * 16];
+        assert!(Tile::new(key, 4, Bytes::from(texels.clone())).opaque());
+        texels[4 * 9 + 3] = 254;
+        assert!(!Tile::new(key, 4, Bytes::from(texels)).opaque());
+    }
 
     fn tile(x: u64, bytes: usize) -> Arc<Tile> {
         Arc::new(Tile::new(

@@ -447,6 +447,13 @@ pub(crate) mod tests {
         }
     }
 
+    /// [`hashed_texel`] with every texel opaque, as most of a map's tiles
+    /// are whole (their lookups take the paths for opaque tiles).
+    pub fn opaque_texel(level: u32, i: u64, j: u64) -> [u8; 4] {
+        let t = hashed_texel(level, i, j);
+        [t[0], t[1], t[2], 255]
+    }
+
     const WRAPS: [WrapMode; 3] = [WrapMode::Periodic, WrapMode::Clamp, WrapMode::Black];
 
     proptest! {

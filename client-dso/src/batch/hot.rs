@@ -52,6 +52,10 @@ pub(super) struct HotTexels<'a> {
     /// The texels decoded, where the tile has them (see
     /// [`Tile::serve`](crate::cache::Tile::serve)).
     pub decoded: Option<&'a [[f32; 4]]>,
+    /// Whether every texel is opaque (see [`Tile::opaque`]).
+    ///
+    /// [`Tile::opaque`]: crate::cache::Tile::opaque
+    pub opaque: bool,
 }
 
 /// Magnitudes below which [`floor`] is exact.
@@ -347,11 +351,29 @@ fn run_in<const KIND: u8>(
         return (quads.len(), nonfinite);
     }
     if KIND == GAUSSIAN {
-        for (done, (q, out)) in quads.iter().zip(out.iter_mut()).enumerate() {
-            let e = lanes.ellipses.get(from + done);
-            if let Some(done) = record(done, gaussian(hot, texture, settings, q, e), out) {
+        // Blocks of small ellipses side by side where they can be; else
+        // their lookups one by one, until one's texels lie elsewhere.
+        let (ellipses, isa) = (&lanes.ellipses, crate::wide::isa());
+        let mut done = 0;
+        while done < quads.len() {
+            // At the start of each block of the batch.
+            if done % BLOCK == 0 {
+                let block = out
+                    .get_mut(done..)
+                    .and_then(|o| o.first_chunk_mut::<BLOCK>());
+                if let Some(o) = block
+                    && gaussian_block(hot, isa, ellipses, from + done, settings.output, o)
+                {
+                    done += BLOCK;
+                    continue;
+                }
+            }
+            let e = ellipses.get(from + done);
+            let step = gaussian(hot, texture, settings, &quads[done], e);
+            if let Some(done) = record(done, step, &mut out[done]) {
                 return (done, nonfinite);
             }
+            done += 1;
         }
         return (quads.len(), nonfinite);
     }
@@ -1006,6 +1028,63 @@ pub(super) fn ellipse_transparent(texture: &Texture, e: &gaussian::Ellipse) -> b
         | past(wrap_v == WrapMode::Black, rect.y0, rect.y1, size.height)
 }
 
+/// [`gaussian`] of [`BLOCK`] lookups side by side, when every one's ellipse
+/// is small (see [`gaussian::Ellipses::small_lanes`]) and its texels lie in
+/// a hot tile, an opaque one (the one [`gaussian`] would read them from).
+/// Returns whether it wrote `out` (else it left it alone).
+#[inline(always)]
+fn gaussian_block(
+    hot: &Held<'_>,
+    isa: crate::wide::Isa,
+    ellipses: &gaussian::Ellipses,
+    at: usize,
+    output: Output,
+    out: &mut [[f32; 4]; BLOCK],
+) -> bool {
+    let Some(lanes) = ellipses.small_lanes::<BLOCK>(at) else {
+        return false;
+    };
+    let level = lanes.level();
+    // Each lane's tile, as `gaussian` picks it: the first hot tile that
+    // holds its texels (an opaque one, else none of the work).
+    let first = (held(hot, level, 0), held(hot, level, 1));
+    let mut tiles = [None; BLOCK];
+    for (tile, &rect) in tiles.iter_mut().zip(lanes.rects()) {
+        let holds = |t: &&HotTexels<'_>| t.holds(rect);
+        match first.0.filter(holds).or_else(|| first.1.filter(holds)) {
+            Some(t) if t.opaque => *tile = Some(t),
+            _ => return false,
+        }
+    }
+    let row = |k: usize, j: i64, i0: i64, i1: i64| {
+        let Some(t) = tiles[k] else { return &[][..] };
+        // Inside the tile: `holds` said so for the lane's rectangle.
+        let at = ((j - t.oy) as usize * t.side + (i0 - t.ox) as usize) * 4;
+        let end = at + (i1 - i0) as usize * 4;
+        t.texels.get(at..end).unwrap_or(&[]).as_chunks::<4>().0
+    };
+    let Some(values) = lanes.weigh_opaque(row) else {
+        return false;
+    };
+    #[cfg(test)]
+    GAUSSIAN_BLOCKS.set(GAUSSIAN_BLOCKS.get() + 1);
+    if output == Output::Linear {
+        *out = crate::wide::finish_linear8(isa, &values);
+    } else {
+        for (out, value) in out.iter_mut().zip(values) {
+            *out = finish(value, output);
+        }
+    }
+    true
+}
+
+#[cfg(test)]
+thread_local! {
+    /// Blocks [`gaussian_block`] weighed on this thread, for tests to see
+    /// which way lookups went.
+    static GAUSSIAN_BLOCKS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
 /// A gaussian lookup, given its ellipse when its footprint was common (see
 /// [`Lanes`]).
 #[inline(always)]
@@ -1141,12 +1220,19 @@ mod tests {
     use crate::filter::tests::{parallelogram, world};
     use crate::filter::{Filter, Scratch};
     use crate::source::TileSource;
-    use crate::source::tests::{Synthetic, hashed_texel, mostly_opaque_texel};
+    use crate::source::tests::{Synthetic, hashed_texel, mostly_opaque_texel, opaque_texel};
     use proptest::prelude::*;
     use std::sync::Arc;
     use vtex_proto::tiling::{Layout, TileKey, WrapMode};
 
     const WRAPS: [WrapMode; 3] = [WrapMode::Periodic, WrapMode::Clamp, WrapMode::Black];
+
+    /// Textures of translucent texels, of opaque ones but for a few, and of
+    /// opaque ones only.
+    const TEXELS: [Texel; 3] = [hashed_texel, mostly_opaque_texel, opaque_texel];
+
+    /// A texture's texel `(i, j)` of a level.
+    type Texel = fn(u32, u64, u64) -> [u8; 4];
 
     /// A renderer's grid: `n x n` quads `size` across, rotated, with jitter
     /// (so lookups cross tiles, levels and, near the edges, seams).
@@ -1206,7 +1292,7 @@ mod tests {
         layout: Layout,
         settings: &Settings,
         quads: &[Quad],
-        texel: fn(u32, u64, u64) -> [u8; 4],
+        texel: Texel,
     ) -> Result<(), TestCaseError> {
         // With the tiles' row integrals, as the L1 has them (a box is summed
         // from them where a source has them).
@@ -1353,6 +1439,36 @@ mod tests {
         evicted_then_let_go(&cache, &layout, &key, || {
             batch::run(&texture, &settings, &elsewhere, &mut out, &cache, fetch).unwrap();
         });
+    }
+
+    /// Gaussian lookups of small ellipses over opaque tiles go side by
+    /// side, a block at a time, across tile borders too, each with the
+    /// value it has alone; over tiles with a translucent texel, and of
+    /// larger ellipses, one by one.
+    #[test]
+    fn small_gaussian_ellipses_go_side_by_side() {
+        let blocks = |texel: Texel, size: f64, stretch: f64, output| {
+            let settings = Settings {
+                output,
+                ..Settings::new(Filter::Gaussian)
+            };
+            // Across several 32-texel tiles: magnified (size 1e-4) or not.
+            let quads = grid([0.3, 0.4], size, 0.3, stretch, 16, &[0.0, 0.2]);
+            let layout = world([WrapMode::Periodic, WrapMode::Clamp]);
+            let before = GAUSSIAN_BLOCKS.get();
+            same_as_alone_over(layout, &settings, &quads, texel).unwrap();
+            GAUSSIAN_BLOCKS.get() - before
+        };
+        for output in [Output::Linear, Output::Encoded] {
+            for size in [1e-4, 2e-3] {
+                let side_by_side = blocks(opaque_texel, size, 1.0, output);
+                // Of the three runs' 96 blocks, 44 (magnified) and 60 here:
+                // the others straddle more tiles than are hot.
+                assert!(side_by_side >= 40, "{size} {output:?}: {side_by_side}");
+                assert_eq!(blocks(mostly_opaque_texel, size, 1.0, output), 0);
+            }
+            assert_eq!(blocks(opaque_texel, 2e-3, 8.0, output), 0);
+        }
     }
 
     /// A tile's texels are decoded once batches have read it
@@ -1563,7 +1679,7 @@ mod tests {
             holes in prop::collection::vec(0usize..400, 0..3), scatter in prop::bool::ANY,
             width in prop::sample::select(vec![1.0, 0.5, 3.0, -1.0, f64::NAN]),
             anisotropy in prop::sample::select(vec![32.0, 1.0, 4.5, 64.0]),
-            baseline in prop::bool::ANY, opaque in prop::bool::ANY,
+            baseline in prop::bool::ANY, texels in 0usize..3,
         ) {
             let layout = world([WRAPS[wu], WRAPS[wv]]);
             let filter = [Filter::Point, Filter::Bilinear, Filter::Trilinear, Filter::Gaussian, Filter::Box][f];
@@ -1585,7 +1701,7 @@ mod tests {
             settings.max_anisotropy = anisotropy;
             // The vector loops as built, too (a CPU without AVX2).
             crate::wide::BASELINE.set(baseline);
-            let texel = if opaque { mostly_opaque_texel } else { hashed_texel };
+            let texel = TEXELS[texels];
             let same = same_as_alone_over(layout, &settings, &quads, texel);
             crate::wide::BASELINE.set(false);
             same?;
@@ -1598,15 +1714,14 @@ mod tests {
             log_u in -12.0f64..6.0, negative in prop::bool::ANY, v in -2.0f64..3.0,
             log_size in -14.0f64..1.0, angle in 0.0f64..std::f64::consts::TAU,
             log_stretch in 0.0f64..6.0, f in 0usize..5, wu in 0usize..3, wv in 0usize..3,
-            baseline in prop::bool::ANY, opaque in prop::bool::ANY,
+            baseline in prop::bool::ANY, texels in 0usize..3,
         ) {
             let layout = world([WRAPS[wu], WRAPS[wv]]);
             let filter = [Filter::Point, Filter::Bilinear, Filter::Trilinear, Filter::Gaussian, Filter::Box][f];
             let u = if negative { -1.0 } else { 1.0 } * 10f64.powf(log_u);
             let quads = grid([u, v], 10f64.powf(log_size), angle, log_stretch.exp2(), 8, &[0.0]);
             crate::wide::BASELINE.set(baseline);
-            let texel = if opaque { mostly_opaque_texel } else { hashed_texel };
-            let same = same_as_alone_over(layout, &Settings::new(filter), &quads, texel);
+            let same = same_as_alone_over(layout, &Settings::new(filter), &quads, TEXELS[texels]);
             crate::wide::BASELINE.set(false);
             same?;
         }

@@ -404,6 +404,186 @@ impl Ellipse {
     }
 }
 
+/// `N` lookups' small ellipses at one level (see [`Ellipses::small_lanes`]),
+/// weighed side by side: lane by lane the arithmetic of [`Ellipse::weigh`]
+/// over the ellipse's box, in the same order, so the same values.
+pub(crate) struct SmallLanes<const N: usize> {
+    level: u32,
+    /// Each lane's box: its first column and row, width and height (at
+    /// least 1).
+    x0: [i64; N],
+    y0: [i64; N],
+    width: [i64; N],
+    height: [i64; N],
+    /// The first column's offset from the centre, and the centre's row.
+    dx0: [f64; N],
+    cy: [f64; N],
+    /// The conics' terms, lane by lane.
+    ca: [f64; N],
+    cb: [f64; N],
+    cc: [f64; N],
+    /// Each lane's `rect` (the texels its lookup may read).
+    rects: [TexelRect; N],
+}
+
+impl Ellipses {
+    /// The ellipses of lookups `at..at + N` side by side, when every one was
+    /// common, is [`Ellipse::small`] with a box of at least one texel, and
+    /// all are at one level.
+    #[inline(always)]
+    pub(crate) fn small_lanes<const N: usize>(&self, at: usize) -> Option<SmallLanes<N>> {
+        // One check of each array's length, then none per lane.
+        let end = at.checked_add(N)?;
+        let common = self.common.get(at..end)?.first_chunk::<N>()?;
+        let levels = self.level.get(at..end)?.first_chunk::<N>()?;
+        let centers = self.center.get(at..end)?.first_chunk::<N>()?;
+        let conics = self.conic.get(at..end)?.first_chunk::<N>()?;
+        let rects = self.rect.get(at..end)?.first_chunk::<N>()?;
+        let level = levels[0];
+        // `Ellipse::small`'s box, whose saturations a common lane's indices
+        // (below 2^51 in magnitude) never reach: its width and height.
+        let size = |[x0, y0, x1, y1]: [i64; 4]| (x1.wrapping_sub(x0) - 2, y1.wrapping_sub(y0) - 2);
+        let fits = |n: i64| (1..=SMALL as i64).contains(&n);
+        let small = |k: usize| {
+            let (width, height) = size(rects[k]);
+            common[k] & (levels[k] == level) & fits(width) & fits(height)
+        };
+        // The first lane alone first: a block of larger ellipses stops there.
+        if !small(0) {
+            return None;
+        }
+        let mut all = true;
+        let mut lanes = SmallLanes {
+            level,
+            x0: [0; N],
+            y0: [0; N],
+            width: [0; N],
+            height: [0; N],
+            dx0: [0.0; N],
+            cy: [0.0; N],
+            ca: [0.0; N],
+            cb: [0.0; N],
+            cc: [0.0; N],
+            rects: [TexelRect {
+                x0: 0,
+                y0: 0,
+                x1: 0,
+                y1: 0,
+            }; N],
+        };
+        for k in 0..N {
+            let [x0, y0, x1, y1] = rects[k];
+            let (width, height) = size(rects[k]);
+            lanes.x0[k] = x0.wrapping_add(1);
+            lanes.y0[k] = y0.wrapping_add(1);
+            lanes.width[k] = width;
+            lanes.height[k] = height;
+            // As `weigh` finds them.
+            lanes.dx0[k] = lanes.x0[k] as f64 + 0.5 - centers[k][0];
+            lanes.cy[k] = centers[k][1];
+            [lanes.ca[k], lanes.cb[k], lanes.cc[k]] = conics[k];
+            lanes.rects[k] = TexelRect { x0, y0, x1, y1 };
+            all &= small(k);
+        }
+        all.then_some(lanes)
+    }
+}
+
+impl<const N: usize> SmallLanes<N> {
+    /// The lanes' level.
+    #[inline(always)]
+    pub(crate) fn level(&self) -> u32 {
+        self.level
+    }
+
+    /// Each lane's `rect`, as [`Ellipse::reads`] gives it.
+    #[inline(always)]
+    pub(crate) fn rects(&self) -> &[TexelRect; N] {
+        &self.rects
+    }
+
+    /// [`Ellipse::weigh`] of each lane, whose texels are all opaque:
+    /// `row(k, j, i0, i1)` gives lane `k`'s texels `i0..i1` of row `j`.
+    /// The weights of the widest and tallest box first, lanes side by side
+    /// (each lane's outside its own box unused); then each lane's texels,
+    /// row by row as `weigh` adds them. `None` when a lane's weights do not
+    /// sum to a positive finite total (`weigh` then reads the nearest
+    /// texel).
+    #[inline(always)]
+    pub(crate) fn weigh_opaque<'t>(
+        &self,
+        row: impl Fn(usize, i64, i64, i64) -> &'t [[u8; 4]],
+    ) -> Option<[[f32; 4]; N]> {
+        let width = self
+            .width
+            .iter()
+            .fold(0, |a, &b| a.max(b))
+            .min(SMALL as i64);
+        let height = self
+            .height
+            .iter()
+            .fold(0, |a, &b| a.max(b))
+            .min(SMALL as i64);
+        // By row, then column, then lane.
+        let mut weights = [[[0.0f32; N]; SMALL as usize]; SMALL as usize];
+        for (r, weights) in (0..height).zip(&mut weights) {
+            let (mut row0, mut row1, mut dx) = ([0.0f64; N], [0.0f64; N], self.dx0);
+            for k in 0..N {
+                let dy = (self.y0[k] + r) as f64 + 0.5 - self.cy[k];
+                row0[k] = self.cb[k] * dy;
+                row1[k] = self.cc[k] * dy * dy;
+            }
+            for (_, weights) in (0..width).zip(weights) {
+                for k in 0..N {
+                    // `Direct::next`.
+                    let d = dx[k];
+                    dx[k] += 1.0;
+                    weights[k] = weight((self.ca[k] * d + row0[k]) * d + row1[k]);
+                }
+            }
+        }
+        let decode = &DECODE;
+        let mut sums = [[0.0f32; 4]; N];
+        for (k, sums) in sums.iter_mut().enumerate() {
+            // Kept in registers through the lane's texels.
+            let mut sum = [0.0f32; 4];
+            let (x0, x1) = (self.x0[k], self.x0[k] + self.width[k]);
+            for (r, weights) in (0..self.height[k]).zip(&weights) {
+                for (p, weights) in row(k, self.y0[k] + r, x0, x1).iter().zip(weights) {
+                    let w = weights[k];
+                    // `decode` of an opaque texel, as `weigh_row` adds it.
+                    let p = [
+                        decode[p[0] as usize],
+                        decode[p[1] as usize],
+                        decode[p[2] as usize],
+                        1.0,
+                    ];
+                    for (sum, p) in sum.iter_mut().zip(p) {
+                        *sum += w * p;
+                    }
+                }
+            }
+            *sums = sum;
+        }
+        // As `weigh` ends, with nothing lacking.
+        let mut totals = [0.0f32; N];
+        let mut positive = true;
+        for (total, sum) in totals.iter_mut().zip(&sums) {
+            *total = sum[3] + 0.0;
+            positive &= *total > 0.0 && *total < f32::INFINITY;
+        }
+        if !positive {
+            return None;
+        }
+        for (sum, total) in sums.iter_mut().zip(totals) {
+            for s in sum {
+                *s /= total;
+            }
+        }
+        Some(sums)
+    }
+}
+
 /// The widest and tallest box whose texels are all weighed (see
 /// [`Ellipse::small`]): the round ellipse of variance 1, the
 /// reconstruction's, spans 2 (its centres within one texel of the centre).
