@@ -442,7 +442,12 @@ impl Ellipses {
         let level = levels[0];
         // `Ellipse::small`'s box, whose saturations a common lane's indices
         // (below 2^51 in magnitude) never reach: its width and height.
-        let size = |[x0, y0, x1, y1]: [i64; 4]| (x1.wrapping_sub(x0) - 2, y1.wrapping_sub(y0) - 2);
+        // Wrapping throughout: a lane that is not common has indices of no
+        // meaning, and is asked before its `common` is.
+        let size = |[x0, y0, x1, y1]: [i64; 4]| {
+            let less_two = |hi: i64, lo: i64| hi.wrapping_sub(lo).wrapping_sub(2);
+            (less_two(x1, x0), less_two(y1, y0))
+        };
         let fits = |n: i64| (1..=SMALL as i64).contains(&n);
         let small = |k: usize| {
             let (width, height) = size(rects[k]);
