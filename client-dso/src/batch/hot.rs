@@ -1029,9 +1029,10 @@ pub(super) fn ellipse_transparent(texture: &Texture, e: &gaussian::Ellipse) -> b
 }
 
 /// [`gaussian`] of [`BLOCK`] lookups side by side, when every one's ellipse
-/// is small (see [`gaussian::Ellipses::small_lanes`]) and its texels lie in
-/// a hot tile, an opaque one (the one [`gaussian`] would read them from).
-/// Returns whether it wrote `out` (else it left it alone).
+/// is small (see [`gaussian::Ellipses::small_lanes`]) or all are larger
+/// ([`gaussian::Ellipses::span_lanes`]), and its texels lie in a hot tile,
+/// an opaque one (the one [`gaussian`] would read them from). Returns
+/// whether it wrote `out` (else it left it alone).
 #[inline(always)]
 fn gaussian_block(
     hot: &Held<'_>,
@@ -1041,33 +1042,20 @@ fn gaussian_block(
     output: Output,
     out: &mut [[f32; 4]; BLOCK],
 ) -> bool {
-    let Some(lanes) = ellipses.small_lanes::<BLOCK>(at) else {
+    let (values, kind) = if let Some(lanes) = ellipses.small_lanes::<BLOCK>(at) {
+        (weigh_opaque_lanes(hot, &lanes), 0)
+    } else if let Some(lanes) = ellipses.span_lanes::<BLOCK>(at) {
+        (weigh_opaque_lanes(hot, &lanes), 1)
+    } else {
         return false;
     };
-    let level = lanes.level();
-    // Each lane's tile, as `gaussian` picks it: the first hot tile that
-    // holds its texels (an opaque one, else none of the work).
-    let first = (held(hot, level, 0), held(hot, level, 1));
-    let mut tiles = [None; BLOCK];
-    for (tile, &rect) in tiles.iter_mut().zip(lanes.rects()) {
-        let holds = |t: &&HotTexels<'_>| t.holds(rect);
-        match first.0.filter(holds).or_else(|| first.1.filter(holds)) {
-            Some(t) if t.opaque => *tile = Some(t),
-            _ => return false,
-        }
-    }
-    let row = |k: usize, j: i64, i0: i64, i1: i64| {
-        let Some(t) = tiles[k] else { return &[][..] };
-        // Inside the tile: `holds` said so for the lane's rectangle.
-        let at = ((j - t.oy) as usize * t.side + (i0 - t.ox) as usize) * 4;
-        let end = at + (i1 - i0) as usize * 4;
-        t.texels.get(at..end).unwrap_or(&[]).as_chunks::<4>().0
-    };
-    let Some(values) = lanes.weigh_opaque(row) else {
+    let Some(values) = values else {
         return false;
     };
     #[cfg(test)]
-    GAUSSIAN_BLOCKS.set(GAUSSIAN_BLOCKS.get() + 1);
+    GAUSSIAN_BLOCKS.with(|b| b.borrow_mut()[kind] += 1);
+    #[cfg(not(test))]
+    let _ = kind;
     if output == Output::Linear {
         *out = crate::wide::finish_linear8(isa, &values);
     } else {
@@ -1078,11 +1066,38 @@ fn gaussian_block(
     true
 }
 
+/// `lanes` weighed from each lane's tile, as [`gaussian`] picks it: the
+/// first hot tile that holds its texels; `None` unless it is opaque.
+#[inline(always)]
+fn weigh_opaque_lanes(
+    hot: &Held<'_>,
+    lanes: &impl gaussian::OpaqueLanes<BLOCK>,
+) -> Option<[[f32; 4]; BLOCK]> {
+    let level = lanes.level();
+    let first = (held(hot, level, 0), held(hot, level, 1));
+    let mut tiles = [None; BLOCK];
+    for (tile, &rect) in tiles.iter_mut().zip(lanes.rects()) {
+        let holds = |t: &&HotTexels<'_>| t.holds(rect);
+        match first.0.filter(holds).or_else(|| first.1.filter(holds)) {
+            Some(t) if t.opaque => *tile = Some(t),
+            _ => return None,
+        }
+    }
+    let row = |k: usize, j: i64, i0: i64, i1: i64| {
+        let Some(t) = tiles[k] else { return &[][..] };
+        // Inside the tile: `holds` said so for the lane's rectangle.
+        let at = ((j - t.oy) as usize * t.side + (i0 - t.ox) as usize) * 4;
+        let end = at + (i1 - i0) as usize * 4;
+        t.texels.get(at..end).unwrap_or(&[]).as_chunks::<4>().0
+    };
+    lanes.weigh_opaque(row)
+}
+
 #[cfg(test)]
 thread_local! {
-    /// Blocks [`gaussian_block`] weighed on this thread, for tests to see
-    /// which way lookups went.
-    static GAUSSIAN_BLOCKS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+    /// Blocks [`gaussian_block`] weighed on this thread, of small ellipses
+    /// and of larger ones, for tests to see which way lookups went.
+    static GAUSSIAN_BLOCKS: std::cell::RefCell<[usize; 2]> = const { std::cell::RefCell::new([0; 2]) };
 }
 
 /// A gaussian lookup, given its ellipse when its footprint was common (see
@@ -1441,33 +1456,58 @@ mod tests {
         });
     }
 
-    /// Gaussian lookups of small ellipses over opaque tiles go side by
-    /// side, a block at a time, across tile borders too, each with the
-    /// value it has alone; over tiles with a translucent texel, and of
-    /// larger ellipses, one by one.
+    /// Gaussian lookups over opaque tiles go side by side, a block at a
+    /// time, across tile borders too, each with the value it has alone:
+    /// small ellipses' blocks, and larger ellipses' (8:1, straight and
+    /// turned); over tiles with a translucent texel, one by one.
     #[test]
-    fn small_gaussian_ellipses_go_side_by_side() {
-        let blocks = |texel: Texel, size: f64, stretch: f64, output| {
+    fn gaussian_lookups_go_side_by_side() {
+        // Blocks of small ellipses and of larger ones, over `quads`.
+        let blocks = |texel: Texel, quads: &[Quad], output| {
             let settings = Settings {
                 output,
                 ..Settings::new(Filter::Gaussian)
             };
-            // Across several 32-texel tiles: magnified (size 1e-4) or not.
-            let quads = grid([0.3, 0.4], size, 0.3, stretch, 16, &[0.0, 0.2]);
             let layout = world([WrapMode::Periodic, WrapMode::Clamp]);
-            let before = GAUSSIAN_BLOCKS.get();
-            same_as_alone_over(layout, &settings, &quads, texel).unwrap();
-            GAUSSIAN_BLOCKS.get() - before
+            let before = GAUSSIAN_BLOCKS.with(|b| *b.borrow());
+            same_as_alone_over(layout, &settings, quads, texel).unwrap();
+            let after = GAUSSIAN_BLOCKS.with(|b| *b.borrow());
+            [after[0] - before[0], after[1] - before[1]]
+        };
+        // Across several 32-texel tiles: magnified (size 1e-4) or not.
+        let round = |size| grid([0.3, 0.4], size, 0.3, 1.0, 16, &[0.0, 0.2]);
+        // 8:1 ellipses (17 to 19 texels long), each block's 8 side by side
+        // along their minor axes, the blocks one below the other (a grid's
+        // rows of 8 would straddle more tiles than are hot).
+        let thin = |angle: f64| {
+            let (size, stretch) = (2e-3, 8.0);
+            let (s, c) = angle.sin_cos();
+            let (a, b) = (
+                [size * stretch * c, size * stretch * s],
+                [-size * s, size * c],
+            );
+            (0..256)
+                .map(|k| {
+                    let (i, j) = ((k % 8) as f64, (k / 8) as f64);
+                    let centre = [0.302 + i * b[0], 0.4 + i * b[1] + j * 8.0 * size];
+                    parallelogram(centre, a, b)
+                })
+                .collect::<Vec<_>>()
         };
         for output in [Output::Linear, Output::Encoded] {
             for size in [1e-4, 2e-3] {
-                let side_by_side = blocks(opaque_texel, size, 1.0, output);
+                let [small, larger] = blocks(opaque_texel, &round(size), output);
                 // Of the three runs' 96 blocks, 44 (magnified) and 60 here:
                 // the others straddle more tiles than are hot.
-                assert!(side_by_side >= 40, "{size} {output:?}: {side_by_side}");
-                assert_eq!(blocks(mostly_opaque_texel, size, 1.0, output), 0);
+                assert!(small >= 40 && larger == 0, "{size} {output:?}: {small}");
+                assert_eq!(blocks(mostly_opaque_texel, &round(size), output), [0, 0]);
             }
-            assert_eq!(blocks(opaque_texel, 2e-3, 8.0, output), 0);
+            for angle in [0.0, 0.5] {
+                let [small, larger] = blocks(opaque_texel, &thin(angle), output);
+                // Of the three runs' 96 blocks, 48 straight and 48 turned.
+                assert!(small == 0 && larger >= 40, "{angle} {output:?}: {larger}");
+                assert_eq!(blocks(mostly_opaque_texel, &thin(angle), output), [0, 0]);
+            }
         }
     }
 

@@ -494,28 +494,63 @@ impl Ellipses {
     }
 }
 
-impl<const N: usize> SmallLanes<N> {
+/// Lookups' ellipses weighed side by side, `N` lanes at one level, over
+/// texels that are all opaque.
+pub(crate) trait OpaqueLanes<const N: usize> {
     /// The lanes' level.
+    fn level(&self) -> u32;
+
+    /// Each lane's `rect`, as [`Ellipse::reads`] gives it.
+    fn rects(&self) -> &[TexelRect; N];
+
+    /// [`Ellipse::weigh`] of each lane, bit for bit: `row(k, j, i0, i1)`
+    /// gives lane `k`'s texels `i0..i1` of row `j`. `None` when a lane's
+    /// weights do not sum to a positive finite total (`weigh` then reads the
+    /// nearest texel), or a row is not all there.
+    fn weigh_opaque<'t>(
+        &self,
+        row: impl Fn(usize, i64, i64, i64) -> &'t [[u8; 4]],
+    ) -> Option<[[f32; 4]; N]>;
+}
+
+/// Each lane's sums divided by its total, as [`Ellipse::weigh`] ends with
+/// nothing lacking (all opaque); `None` unless every total is positive and
+/// finite.
+#[inline(always)]
+fn means<const N: usize>(mut sums: [[f32; 4]; N]) -> Option<[[f32; 4]; N]> {
+    let mut totals = [0.0f32; N];
+    let mut positive = true;
+    for (total, sum) in totals.iter_mut().zip(&sums) {
+        *total = sum[3] + 0.0;
+        positive &= *total > 0.0 && *total < f32::INFINITY;
+    }
+    if !positive {
+        return None;
+    }
+    for (sum, total) in sums.iter_mut().zip(totals) {
+        for s in sum {
+            *s /= total;
+        }
+    }
+    Some(sums)
+}
+
+impl<const N: usize> OpaqueLanes<N> for SmallLanes<N> {
     #[inline(always)]
-    pub(crate) fn level(&self) -> u32 {
+    fn level(&self) -> u32 {
         self.level
     }
 
-    /// Each lane's `rect`, as [`Ellipse::reads`] gives it.
     #[inline(always)]
-    pub(crate) fn rects(&self) -> &[TexelRect; N] {
+    fn rects(&self) -> &[TexelRect; N] {
         &self.rects
     }
 
-    /// [`Ellipse::weigh`] of each lane, whose texels are all opaque:
-    /// `row(k, j, i0, i1)` gives lane `k`'s texels `i0..i1` of row `j`.
     /// The weights of the widest and tallest box first, lanes side by side
     /// (each lane's outside its own box unused); then each lane's texels,
-    /// row by row as `weigh` adds them. `None` when a lane's weights do not
-    /// sum to a positive finite total (`weigh` then reads the nearest
-    /// texel).
+    /// row by row as `weigh` adds them.
     #[inline(always)]
-    pub(crate) fn weigh_opaque<'t>(
+    fn weigh_opaque<'t>(
         &self,
         row: impl Fn(usize, i64, i64, i64) -> &'t [[u8; 4]],
     ) -> Option<[[f32; 4]; N]> {
@@ -570,22 +605,177 @@ impl<const N: usize> SmallLanes<N> {
             }
             *sums = sum;
         }
-        // As `weigh` ends, with nothing lacking.
-        let mut totals = [0.0f32; N];
-        let mut positive = true;
-        for (total, sum) in totals.iter_mut().zip(&sums) {
-            *total = sum[3] + 0.0;
-            positive &= *total > 0.0 && *total < f32::INFINITY;
+        means(sums)
+    }
+}
+
+/// Rows of the tallest rectangle [`SpanLanes`] takes: lanes whose ellipses
+/// cross more go one by one (at anisotropy 8 a rectangle is 4 to 12 rows
+/// high, 16 to 20 wide).
+const SPAN_ROWS: i64 = 16;
+/// Columns of the widest rectangle [`SpanLanes`] takes.
+const SPAN_WIDTH: usize = 32;
+
+/// `N` lookups' larger ellipses at one level (see [`Ellipses::span_lanes`]),
+/// weighed side by side: each lane's rows as [`Ellipse::spans`] finds their
+/// spans and [`Ellipse::weigh`] walks them, r² by the same differences.
+pub(crate) struct SpanLanes<const N: usize> {
+    level: u32,
+    /// Each lane's rectangle's first column and row, and its height.
+    x0: [i64; N],
+    y0: [i64; N],
+    height: [i64; N],
+    /// Terms of `spans`, lane by lane: the rectangle's width, the centre's
+    /// offset into it, the discriminant's terms and `0.5 / ca`.
+    width: [f64; N],
+    origin: [f64; N],
+    four_ca: [f64; N],
+    narrowing: [f64; N],
+    half_inverse: [f64; N],
+    /// The centre and the conic's terms.
+    center: [[f64; 2]; N],
+    conic: [[f64; 3]; N],
+    /// Each lane's `rect` (the texels its lookup may read).
+    rects: [TexelRect; N],
+}
+
+impl Ellipses {
+    /// The ellipses of lookups `at..at + N` side by side, when every one was
+    /// common, is not [`Ellipse::small`], has a rectangle at most
+    /// [`SPAN_ROWS`] high and [`SPAN_WIDTH`] wide, and all are at one level.
+    #[inline(always)]
+    pub(crate) fn span_lanes<const N: usize>(&self, at: usize) -> Option<SpanLanes<N>> {
+        let first = self.get(at)?;
+        let mut lanes = SpanLanes {
+            level: first.level,
+            x0: [0; N],
+            y0: [0; N],
+            height: [0; N],
+            width: [0.0; N],
+            origin: [0.0; N],
+            four_ca: [0.0; N],
+            narrowing: [0.0; N],
+            half_inverse: [0.0; N],
+            center: [[0.0; 2]; N],
+            conic: [[0.0; 3]; N],
+            rects: [first.rect; N],
+        };
+        for k in 0..N {
+            let e = self.get(at.checked_add(k)?)?;
+            let height = e.rect.y1.wrapping_sub(e.rect.y0);
+            let width = e.rect.x1.wrapping_sub(e.rect.x0);
+            let fits = (1..=SPAN_ROWS).contains(&height) & (1..=SPAN_WIDTH as i64).contains(&width);
+            if e.level != lanes.level || e.small().is_some() || !fits {
+                return None;
+            }
+            // As `spans` finds them.
+            let [ca, cb, cc] = e.conic;
+            lanes.x0[k] = e.rect.x0;
+            lanes.y0[k] = e.rect.y0;
+            lanes.height[k] = height;
+            lanes.width[k] = e.rect.x1.saturating_sub(e.rect.x0) as f64;
+            lanes.origin[k] = e.center[0] - 0.5 - e.rect.x0 as f64 + 1.0;
+            lanes.four_ca[k] = 4.0 * ca;
+            lanes.narrowing[k] = 4.0 * ca * cc - cb * cb;
+            lanes.half_inverse[k] = 0.5 / ca;
+            lanes.center[k] = e.center;
+            lanes.conic[k] = e.conic;
+            lanes.rects[k] = e.rect;
         }
-        if !positive {
-            return None;
-        }
-        for (sum, total) in sums.iter_mut().zip(totals) {
-            for s in sum {
-                *s /= total;
+        Some(lanes)
+    }
+}
+
+impl<const N: usize> OpaqueLanes<N> for SpanLanes<N> {
+    #[inline(always)]
+    fn level(&self) -> u32 {
+        self.level
+    }
+
+    #[inline(always)]
+    fn rects(&self) -> &[TexelRect; N] {
+        &self.rects
+    }
+
+    /// Row by row of the rectangles, the lanes side by side: each lane's
+    /// span of the row as `spans` finds it (a row it misses, or past its
+    /// rectangle, has none), then the weights of the widest span's texels,
+    /// lanes side by side (each lane's past its own span unused), then each
+    /// lane's texels, as `weigh` adds them. (Rows a lane has no span in add
+    /// nothing, as in `weigh`.)
+    #[inline(always)]
+    fn weigh_opaque<'t>(
+        &self,
+        row: impl Fn(usize, i64, i64, i64) -> &'t [[u8; 4]],
+    ) -> Option<[[f32; 4]; N]> {
+        let decode = &DECODE;
+        let mut sums = [[0.0f32; 4]; N];
+        let mut weights = [[0.0f32; N]; SPAN_WIDTH];
+        let height = self.height.iter().fold(0, |a, &b| a.max(b)).min(SPAN_ROWS);
+        for r in 0..height {
+            let (mut start, mut len) = ([0i64; N], [0i64; N]);
+            let (mut r2, mut step, mut bend) = ([0.0f64; N], [0.0f64; N], [0.0f64; N]);
+            for k in 0..N {
+                // `spans`' arithmetic, for row `j`.
+                let j = self.y0[k] + r;
+                let dy = j as f64 + 0.5 - self.center[k][1];
+                let disc = self.four_ca[k] - self.narrowing[k] * dy * dy;
+                let root = if disc > 0.0 { disc.sqrt() } else { -1.0 };
+                let [ca, cb, cc] = self.conic[k];
+                let mid = self.origin[k] - cb * dy * self.half_inverse[k];
+                let half = root * self.half_inverse[k];
+                let a = index_small((mid - half).max(0.0).min(self.width[k]));
+                let b = index_small((mid + half).max(0.0).min(self.width[k]));
+                len[k] = if r < self.height[k] && a < b {
+                    b - a
+                } else {
+                    0
+                };
+                start[k] = self.x0[k] + a;
+                // `weigh`'s differences from the span's first texel.
+                let dx = start[k] as f64 + 0.5 - self.center[k][0];
+                r2[k] = (ca * dx + cb * dy) * dx + cc * dy * dy;
+                step[k] = ca * (2.0 * dx + 1.0) + cb * dy;
+                bend[k] = 2.0 * ca;
+            }
+            let width = len.iter().fold(0, |a, &b| a.max(b)).min(SPAN_WIDTH as i64);
+            for (_, weights) in (0..width).zip(&mut weights) {
+                for k in 0..N {
+                    // `Differences::next`.
+                    let x = r2[k];
+                    r2[k] += step[k];
+                    step[k] += bend[k];
+                    weights[k] = weight(x);
+                }
+            }
+            for (k, sum) in sums.iter_mut().enumerate() {
+                if len[k] == 0 {
+                    continue;
+                }
+                let j = self.y0[k] + r;
+                let texels = row(k, j, start[k], start[k] + len[k]);
+                if texels.len() as i64 != len[k] {
+                    return None;
+                }
+                // Kept in registers through the row.
+                let mut s = *sum;
+                for (p, weights) in texels.iter().zip(&weights) {
+                    let w = weights[k];
+                    // `decode` of an opaque texel, as `weigh_row` adds it.
+                    let p = [
+                        decode[p[0] as usize],
+                        decode[p[1] as usize],
+                        decode[p[2] as usize],
+                        1.0,
+                    ];
+                    for (s, p) in s.iter_mut().zip(p) {
+                        *s += w * p;
+                    }
+                }
+                *sum = s;
             }
         }
-        Some(sums)
+        means(sums)
     }
 }
 
@@ -867,6 +1057,87 @@ mod tests {
             let k = small as i64 as f64;
             prop_assert_eq!(index(k), Layout::texel_index(k));
         }
+    }
+
+    /// Lanes side by side weigh as each lookup's `weigh` alone, bit for bit,
+    /// small ellipses' and larger ones', over opaque texels: eight ellipses
+    /// of one shape (up to 24 texels long, turned any way, some jittered),
+    /// their centres a step apart.
+    #[test]
+    fn lanes_weigh_as_each_lookup_alone() {
+        use proptest::test_runner::{Config, TestRunner};
+        // An opaque texture of `SIDE` x `SIDE` texels, every lane's inside.
+        const SIDE: i64 = 160;
+        let texel = |i: i64, j: i64| {
+            let h = (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+                ^ (j as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
+            let b = h.rotate_left(29).to_le_bytes();
+            [b[0], b[1], b[2], 255]
+        };
+        let texels: Vec<[u8; 4]> = (0..SIDE * SIDE)
+            .map(|k| texel(k % SIDE, k / SIDE))
+            .collect();
+        let row =
+            |j: i64, i0: i64, i1: i64| &texels[(j * SIDE + i0) as usize..(j * SIDE + i1) as usize];
+        let strategy = (
+            prop::array::uniform2(60.0f64..100.0),
+            0.3f64..24.0,
+            0.3f64..3.0,
+            0.0f64..std::f64::consts::PI,
+            prop::array::uniform2(-2.0f64..2.0),
+            prop::array::uniform8(0.9f64..1.1),
+        );
+        let taken = std::cell::Cell::new([0usize; 2]);
+        let mut runner = TestRunner::new(Config {
+            cases: 2048,
+            ..Config::default()
+        });
+        runner
+            .run(&strategy, |(center, major, minor, angle, step, jitter)| {
+                let (s, c) = angle.sin_cos();
+                let mut ellipses = Ellipses::default();
+                for (k, grow) in jitter.into_iter().enumerate() {
+                    let a = [major * grow * c, major * grow * s];
+                    let b = [-minor * s, minor * c];
+                    let center = [
+                        center[0] + k as f64 * step[0],
+                        center[1] + k as f64 * step[1],
+                    ];
+                    let (conic, half) = conic(a, b, floor_ratio(8.0));
+                    let r = bounds(center, half, index_small);
+                    ellipses.level.push(0);
+                    ellipses.center.push(center);
+                    ellipses.conic.push(conic);
+                    ellipses.rect.push([r.x0, r.y0, r.x1, r.y1]);
+                    ellipses.common.push(true);
+                }
+                let alone: [[f32; 4]; 8] = std::array::from_fn(|k| {
+                    let e = ellipses.get(k).unwrap();
+                    e.weigh(|j, i0, i1| row(j, i0, i1).iter(), texel)
+                });
+                let lane_row = |_: usize, j: i64, i0: i64, i1: i64| row(j, i0, i1);
+                let (small, spans) = (ellipses.small_lanes::<8>(0), ellipses.span_lanes::<8>(0));
+                prop_assert!(small.is_none() || spans.is_none());
+                let side_by_side = match (small, spans) {
+                    (Some(lanes), _) => (lanes.weigh_opaque(lane_row), 0),
+                    (_, Some(lanes)) => (lanes.weigh_opaque(lane_row), 1),
+                    _ => return Ok(()),
+                };
+                let (Some(values), kind) = side_by_side else {
+                    return Err(TestCaseError::fail("no values"));
+                };
+                let mut t = taken.get();
+                t[kind] += 1;
+                taken.set(t);
+                for (got, want) in values.iter().zip(&alone) {
+                    prop_assert_eq!(got.map(f32::to_bits), want.map(f32::to_bits));
+                }
+                Ok(())
+            })
+            .unwrap();
+        // (Of 2,048 cases, about 330 small and 1,160 larger.)
+        let taken = taken.get();
+        assert!(taken[0] >= 200 && taken[1] >= 200, "{taken:?}");
     }
 
     /// The bound [`WEIGHTS`] states, over a fine sweep (whose worst is
