@@ -354,6 +354,7 @@ fn run_in<const KIND: u8>(
         // Blocks of small ellipses side by side where they can be; else
         // their lookups one by one, until one's texels lie elsewhere.
         let (ellipses, isa) = (&lanes.ellipses, crate::wide::isa());
+        let scratch = &mut gaussian::LaneScratch::new();
         let mut done = 0;
         while done < quads.len() {
             // At the start of each block of the batch.
@@ -362,7 +363,7 @@ fn run_in<const KIND: u8>(
                     .get_mut(done..)
                     .and_then(|o| o.first_chunk_mut::<BLOCK>());
                 if let Some(o) = block
-                    && gaussian_block(hot, isa, ellipses, from + done, settings.output, o)
+                    && gaussian_block(hot, isa, ellipses, from + done, settings.output, o, scratch)
                 {
                     done += BLOCK;
                     continue;
@@ -1041,11 +1042,15 @@ fn gaussian_block(
     at: usize,
     output: Output,
     out: &mut [[f32; 4]; BLOCK],
+    scratch: &mut gaussian::LaneScratch<BLOCK>,
 ) -> bool {
-    let (values, kind) = if let Some(lanes) = ellipses.small_lanes::<BLOCK>(at) {
-        (weigh_opaque_lanes(hot, &lanes), 0)
-    } else if let Some(lanes) = ellipses.span_lanes::<BLOCK>(at) {
-        (weigh_opaque_lanes(hot, &lanes), 1)
+    let (values, kind) = if ellipses.small_lanes(at, &mut scratch.small) {
+        (weigh_opaque_lanes(hot, &scratch.small, &mut ()), 0)
+    } else if ellipses.span_lanes(at, &mut scratch.spans) {
+        (
+            weigh_opaque_lanes(hot, &scratch.spans, &mut scratch.weights),
+            1,
+        )
     } else {
         return false;
     };
@@ -1069,9 +1074,10 @@ fn gaussian_block(
 /// `lanes` weighed from each lane's tile, as [`gaussian`] picks it: the
 /// first hot tile that holds its texels; `None` unless it is opaque.
 #[inline(always)]
-fn weigh_opaque_lanes(
+fn weigh_opaque_lanes<L: gaussian::OpaqueLanes<BLOCK>>(
     hot: &Held<'_>,
-    lanes: &impl gaussian::OpaqueLanes<BLOCK>,
+    lanes: &L,
+    room: &mut L::Room,
 ) -> Option<[[f32; 4]; BLOCK]> {
     let level = lanes.level();
     let first = (held(hot, level, 0), held(hot, level, 1));
@@ -1090,7 +1096,7 @@ fn weigh_opaque_lanes(
         let end = at + (i1 - i0) as usize * 4;
         t.texels.get(at..end).unwrap_or(&[]).as_chunks::<4>().0
     };
-    lanes.weigh_opaque(row)
+    lanes.weigh_opaque(row, room)
 }
 
 #[cfg(test)]

@@ -427,11 +427,18 @@ pub(crate) struct SmallLanes<const N: usize> {
 }
 
 impl Ellipses {
-    /// The ellipses of lookups `at..at + N` side by side, when every one was
-    /// common, is [`Ellipse::small`] with a box of at least one texel, and
-    /// all are at one level.
+    /// Sets `lanes` to the ellipses of lookups `at..at + N` side by side,
+    /// when every one was common, is [`Ellipse::small`] with a box of at
+    /// least one texel, and all are at one level; else returns false (and
+    /// `lanes` holds nothing of meaning). (Filled in place: returned, the
+    /// lanes were copied once more.)
     #[inline(always)]
-    pub(crate) fn small_lanes<const N: usize>(&self, at: usize) -> Option<SmallLanes<N>> {
+    pub(crate) fn small_lanes<const N: usize>(&self, at: usize, lanes: &mut SmallLanes<N>) -> bool {
+        self.fill_small_lanes(at, lanes).is_some()
+    }
+
+    #[inline(always)]
+    fn fill_small_lanes<const N: usize>(&self, at: usize, lanes: &mut SmallLanes<N>) -> Option<()> {
         // One check of each array's length, then none per lane.
         let end = at.checked_add(N)?;
         let common = self.common.get(at..end)?.first_chunk::<N>()?;
@@ -458,24 +465,7 @@ impl Ellipses {
             return None;
         }
         let mut all = true;
-        let mut lanes = SmallLanes {
-            level,
-            x0: [0; N],
-            y0: [0; N],
-            width: [0; N],
-            height: [0; N],
-            dx0: [0.0; N],
-            cy: [0.0; N],
-            ca: [0.0; N],
-            cb: [0.0; N],
-            cc: [0.0; N],
-            rects: [TexelRect {
-                x0: 0,
-                y0: 0,
-                x1: 0,
-                y1: 0,
-            }; N],
-        };
+        lanes.level = level;
         for k in 0..N {
             let [x0, y0, x1, y1] = rects[k];
             let (width, height) = size(rects[k]);
@@ -490,9 +480,59 @@ impl Ellipses {
             lanes.rects[k] = TexelRect { x0, y0, x1, y1 };
             all &= small(k);
         }
-        all.then_some(lanes)
+        all.then_some(())
     }
 }
+
+impl<const N: usize> SmallLanes<N> {
+    fn new() -> Self {
+        SmallLanes {
+            level: 0,
+            x0: [0; N],
+            y0: [0; N],
+            width: [0; N],
+            height: [0; N],
+            dx0: [0.0; N],
+            cy: [0.0; N],
+            ca: [0.0; N],
+            cb: [0.0; N],
+            cc: [0.0; N],
+            rects: [NO_RECT; N],
+        }
+    }
+}
+
+/// A rectangle of no texels, to fill lanes before they are set.
+const NO_RECT: TexelRect = TexelRect {
+    x0: 0,
+    y0: 0,
+    x1: 0,
+    y1: 0,
+};
+
+/// What blocks of lanes side by side are worked out in, kept from block to
+/// block of a batch: made afresh for each block, the larger lanes (1.1 KB
+/// for 8) and their weights (1 KB) were copied and cleared each time, 2% of
+/// a lookup's instructions at anisotropy 8.
+pub(crate) struct LaneScratch<const N: usize> {
+    pub(crate) small: SmallLanes<N>,
+    pub(crate) spans: SpanLanes<N>,
+    pub(crate) weights: LaneWeights<N>,
+}
+
+impl<const N: usize> LaneScratch<N> {
+    pub(crate) fn new() -> Self {
+        LaneScratch {
+            small: SmallLanes::new(),
+            spans: SpanLanes::new(),
+            weights: [[0.0; N]; SPAN_WIDTH],
+        }
+    }
+}
+
+/// The weights of a row's texels, lanes side by side: each written before
+/// it is read, so never cleared.
+pub(crate) type LaneWeights<const N: usize> = [[f32; N]; SPAN_WIDTH];
 
 /// Lookups' ellipses weighed side by side, `N` lanes at one level, over
 /// texels that are all opaque.
@@ -503,6 +543,10 @@ pub(crate) trait OpaqueLanes<const N: usize> {
     /// Each lane's `rect`, as [`Ellipse::reads`] gives it.
     fn rects(&self) -> &[TexelRect; N];
 
+    /// Room the weighing works in, kept from block to block (see
+    /// [`LaneScratch`]).
+    type Room;
+
     /// [`Ellipse::weigh`] of each lane, bit for bit: `row(k, j, i0, i1)`
     /// gives lane `k`'s texels `i0..i1` of row `j`. `None` when a lane's
     /// weights do not sum to a positive finite total (`weigh` then reads the
@@ -510,6 +554,7 @@ pub(crate) trait OpaqueLanes<const N: usize> {
     fn weigh_opaque<'t>(
         &self,
         row: impl Fn(usize, i64, i64, i64) -> &'t [[u8; 4]],
+        room: &mut Self::Room,
     ) -> Option<[[f32; 4]; N]>;
 }
 
@@ -536,6 +581,10 @@ fn means<const N: usize>(mut sums: [[f32; 4]; N]) -> Option<[[f32; 4]; N]> {
 }
 
 impl<const N: usize> OpaqueLanes<N> for SmallLanes<N> {
+    /// None: its box of weights (512 bytes for 8 lanes) on the stack cost
+    /// no more than kept.
+    type Room = ();
+
     #[inline(always)]
     fn level(&self) -> u32 {
         self.level
@@ -553,6 +602,7 @@ impl<const N: usize> OpaqueLanes<N> for SmallLanes<N> {
     fn weigh_opaque<'t>(
         &self,
         row: impl Fn(usize, i64, i64, i64) -> &'t [[u8; 4]],
+        (): &mut (),
     ) -> Option<[[f32; 4]; N]> {
         let width = self
             .width
@@ -588,7 +638,7 @@ impl<const N: usize> OpaqueLanes<N> for SmallLanes<N> {
             // Kept in registers through the lane's texels.
             let mut sum = [0.0f32; 4];
             let (x0, x1) = (self.x0[k], self.x0[k] + self.width[k]);
-            for (r, weights) in (0..self.height[k]).zip(&weights) {
+            for (r, weights) in (0..self.height[k]).zip(weights.iter()) {
                 for (p, weights) in row(k, self.y0[k] + r, x0, x1).iter().zip(weights) {
                     let w = weights[k];
                     // `decode` of an opaque texel, as `weigh_row` adds it.
@@ -640,26 +690,18 @@ pub(crate) struct SpanLanes<const N: usize> {
 }
 
 impl Ellipses {
-    /// The ellipses of lookups `at..at + N` side by side, when every one was
-    /// common, is not [`Ellipse::small`], has a rectangle at most
-    /// [`SPAN_ROWS`] high and [`SPAN_WIDTH`] wide, and all are at one level.
+    /// Sets `lanes` to the ellipses of lookups `at..at + N` side by side,
+    /// when every one was common, is not [`Ellipse::small`], has a rectangle
+    /// at most [`SPAN_ROWS`] high and [`SPAN_WIDTH`] wide, and all are at
+    /// one level; else returns false (and `lanes` holds nothing of meaning).
     #[inline(always)]
-    pub(crate) fn span_lanes<const N: usize>(&self, at: usize) -> Option<SpanLanes<N>> {
-        let first = self.get(at)?;
-        let mut lanes = SpanLanes {
-            level: first.level,
-            x0: [0; N],
-            y0: [0; N],
-            height: [0; N],
-            width: [0.0; N],
-            origin: [0.0; N],
-            four_ca: [0.0; N],
-            narrowing: [0.0; N],
-            half_inverse: [0.0; N],
-            center: [[0.0; 2]; N],
-            conic: [[0.0; 3]; N],
-            rects: [first.rect; N],
-        };
+    pub(crate) fn span_lanes<const N: usize>(&self, at: usize, lanes: &mut SpanLanes<N>) -> bool {
+        self.fill_span_lanes(at, lanes).is_some()
+    }
+
+    #[inline(always)]
+    fn fill_span_lanes<const N: usize>(&self, at: usize, lanes: &mut SpanLanes<N>) -> Option<()> {
+        lanes.level = self.get(at)?.level;
         for k in 0..N {
             let e = self.get(at.checked_add(k)?)?;
             let height = e.rect.y1.wrapping_sub(e.rect.y0);
@@ -682,11 +724,32 @@ impl Ellipses {
             lanes.conic[k] = e.conic;
             lanes.rects[k] = e.rect;
         }
-        Some(lanes)
+        Some(())
+    }
+}
+
+impl<const N: usize> SpanLanes<N> {
+    fn new() -> Self {
+        SpanLanes {
+            level: 0,
+            x0: [0; N],
+            y0: [0; N],
+            height: [0; N],
+            width: [0.0; N],
+            origin: [0.0; N],
+            four_ca: [0.0; N],
+            narrowing: [0.0; N],
+            half_inverse: [0.0; N],
+            center: [[0.0; 2]; N],
+            conic: [[0.0; 3]; N],
+            rects: [NO_RECT; N],
+        }
     }
 }
 
 impl<const N: usize> OpaqueLanes<N> for SpanLanes<N> {
+    type Room = LaneWeights<N>;
+
     #[inline(always)]
     fn level(&self) -> u32 {
         self.level
@@ -707,10 +770,10 @@ impl<const N: usize> OpaqueLanes<N> for SpanLanes<N> {
     fn weigh_opaque<'t>(
         &self,
         row: impl Fn(usize, i64, i64, i64) -> &'t [[u8; 4]],
+        weights: &mut LaneWeights<N>,
     ) -> Option<[[f32; 4]; N]> {
         let decode = &DECODE;
         let mut sums = [[0.0f32; 4]; N];
-        let mut weights = [[0.0f32; N]; SPAN_WIDTH];
         let height = self.height.iter().fold(0, |a, &b| a.max(b)).min(SPAN_ROWS);
         for r in 0..height {
             let (mut start, mut len) = ([0i64; N], [0i64; N]);
@@ -739,7 +802,7 @@ impl<const N: usize> OpaqueLanes<N> for SpanLanes<N> {
                 bend[k] = 2.0 * ca;
             }
             let width = len.iter().fold(0, |a, &b| a.max(b)).min(SPAN_WIDTH as i64);
-            for (_, weights) in (0..width).zip(&mut weights) {
+            for (_, weights) in (0..width).zip(weights.iter_mut()) {
                 for k in 0..N {
                     // `Differences::next`.
                     let x = r2[k];
@@ -759,7 +822,7 @@ impl<const N: usize> OpaqueLanes<N> for SpanLanes<N> {
                 }
                 // Kept in registers through the row.
                 let mut s = *sum;
-                for (p, weights) in texels.iter().zip(&weights) {
+                for (p, weights) in texels.iter().zip(weights.iter()) {
                     let w = weights[k];
                     // `decode` of an opaque texel, as `weigh_row` adds it.
                     let p = [
@@ -1115,13 +1178,17 @@ mod tests {
                     let e = ellipses.get(k).unwrap();
                     e.weigh(|j, i0, i1| row(j, i0, i1).iter(), texel)
                 });
-                let lane_row = |_: usize, j: i64, i0: i64, i1: i64| row(j, i0, i1);
-                let (small, spans) = (ellipses.small_lanes::<8>(0), ellipses.span_lanes::<8>(0));
-                prop_assert!(small.is_none() || spans.is_none());
-                let side_by_side = match (small, spans) {
-                    (Some(lanes), _) => (lanes.weigh_opaque(lane_row), 0),
-                    (_, Some(lanes)) => (lanes.weigh_opaque(lane_row), 1),
-                    _ => return Ok(()),
+                let lanes = |_: usize, j: i64, i0: i64, i1: i64| row(j, i0, i1);
+                let mut scratch = LaneScratch::<8>::new();
+                let small = ellipses.small_lanes(0, &mut scratch.small);
+                let spans = ellipses.span_lanes(0, &mut scratch.spans);
+                prop_assert!(!(small && spans));
+                let side_by_side = if small {
+                    (scratch.small.weigh_opaque(lanes, &mut ()), 0)
+                } else if spans {
+                    (scratch.spans.weigh_opaque(lanes, &mut scratch.weights), 1)
+                } else {
+                    return Ok(());
                 };
                 let (Some(values), kind) = side_by_side else {
                     return Err(TestCaseError::fail("no values"));
