@@ -582,7 +582,8 @@ fn means<const N: usize>(mut sums: [[f32; 4]; N]) -> Option<[[f32; 4]; N]> {
 
 impl<const N: usize> OpaqueLanes<N> for SmallLanes<N> {
     /// None: its box of weights (512 bytes for 8 lanes) on the stack cost
-    /// no more than kept.
+    /// less than kept in the room (392.8 against 404.8 instructions a
+    /// lookup at ratio 1).
     type Room = ();
 
     #[inline(always)]
