@@ -18,7 +18,9 @@
 //! summed down each column of corners and of `F` weighted by its row index
 //! summed so, give them in one step whatever their number (the edge's
 //! position across the texel moves linearly with the row, hence the
-//! weighted sums).
+//! weighted sums). An upright edge reads no row at all: the first of those
+//! tables is the running sum of the texels from the tile's corner, bilinear
+//! within a texel, and the edge's part is its difference between the ends.
 //!
 //! The tables are in `f64`: `G` grows with the square of the row's length
 //! (to about 35,000 across a tile), the weighted column sums with the cube
@@ -78,7 +80,8 @@ pub struct RowIntegrals {
     /// `r` of `side + 1` rows holds the sum over rows `0..r`), and the same
     /// sum with each row's `F` weighted by its index: an edge within one
     /// column of texels crosses its whole rows in one step, whatever their
-    /// number.
+    /// number. (The first is also the running sum of the texels from the
+    /// tile's corner, which an upright edge reads at its two ends.)
     column_sums: Box<[[f64; 4]]>,
     column_moments: Box<[[f64; 4]]>,
 }
@@ -164,8 +167,11 @@ impl RowIntegrals {
         let n = verts.len();
         let next = |k: usize| verts[if k + 1 < n { k + 1 } else { 0 }];
         if extent == Extent::WHOLE.within(self.side) {
+            if let Some(sum) = self.rectangle(verts) {
+                return sum;
+            }
             for (k, &p) in verts.iter().enumerate() {
-                self.edge_inside(p, next(k), &mut sum);
+                sum = self.edge_inside(p, next(k), sum);
             }
         } else {
             for (k, &p) in verts.iter().enumerate() {
@@ -180,15 +186,83 @@ impl RowIntegrals {
     /// an upright quad) by [`RowIntegrals::edge_in_column`], with no plan
     /// per row; any other by [`RowIntegrals::edge_planned`].
     #[inline(always)]
-    fn edge_inside(&self, p: [f64; 2], q: [f64; 2], sum: &mut [f64; 4]) {
+    fn edge_inside(&self, p: [f64; 2], q: [f64; 2], mut sum: [f64; 4]) -> [f64; 4] {
         let Some(edge) = upwards(p, q) else {
-            return;
+            return sum;
         };
+        if p[0] == q[0] {
+            return self.edge_vertical(edge, sum);
+        }
         let rows = self.rows_crossed(edge);
         match self.column_of(edge) {
-            Some(column) => self.edge_in_column(edge, rows, column, sum),
-            None => self.edge_planned(edge, rows, sum),
+            Some(column) => self.edge_in_column(edge, rows, column, &mut sum),
+            None => self.edge_planned(edge, rows, &mut sum),
         }
+        sum
+    }
+
+    /// [`RowIntegrals::boundary`] of a rectangle aligned with the texels,
+    /// inside the tile (`None` for any other polygon): its two upright
+    /// edges as [`RowIntegrals::edge_vertical`] reads them, its level ones
+    /// adding nothing, with no loop over edges. (Through the loop, where
+    /// the sum goes to the stack and back from edge to edge, the lookup
+    /// bench's box took 10–40% longer, by how much varying from process to
+    /// process.)
+    #[inline(always)]
+    fn rectangle(&self, verts: &[[f64; 2]]) -> Option<[f64; 4]> {
+        let &[a, b, c, d] = verts else {
+            return None;
+        };
+        // `∫ F dy` along `p → q` upright is the running sum at `q` less that
+        // at `p`: from the level edge first, the two upright ones are
+        // `b → c` and `d → a`; from an upright one first, `a → b` and `c → d`.
+        let sign = if a[1] == b[1] && b[0] == c[0] && c[1] == d[1] && d[0] == a[0] {
+            1.0
+        } else if a[0] == b[0] && b[1] == c[1] && c[0] == d[0] && d[1] == a[1] {
+            -1.0
+        } else {
+            return None;
+        };
+        // (One by one: through `map` they were calls.)
+        let (a, b) = (self.running_sum(a), self.running_sum(b));
+        let (c, d) = (self.running_sum(c), self.running_sum(d));
+        Some(std::array::from_fn(|k| {
+            sign * ((a[k] - b[k]) + (c[k] - d[k]))
+        }))
+    }
+
+    /// [`RowIntegrals::edge_inside`] of an edge upright at `x`: `∫ F dy`
+    /// from `lo` to `hi` is the running sum of the texels over the rectangle
+    /// from the tile's corner to `(x, hi)` less that to `(x, lo)`, and the
+    /// column table is that sum at the texel corners. Within a texel it is
+    /// bilinear in `x` and `y` (its cross term is the texel's value), so
+    /// each end costs one texel's four corners, whatever the rows between:
+    /// the upright edges of a quad aligned with the texture (a grid whose
+    /// texture coordinates are its parameters) cost the same at any zoom.
+    #[inline(always)]
+    fn edge_vertical(&self, (lo, hi, sign): Upwards, sum: [f64; 4]) -> [f64; 4] {
+        let (below, above) = (self.running_sum(lo), self.running_sum(hi));
+        std::array::from_fn(|k| sum[k] + sign * (above[k] - below[k]))
+    }
+
+    /// The sum of the texels, each weighted by the area of it covered, over
+    /// the rectangle from the tile's corner to `p` (inside the tile; NaN
+    /// reads the corner texel and gives NaN).
+    #[inline(always)]
+    fn running_sum(&self, p: [f64; 2]) -> [f64; 4] {
+        let last = self.side_f64 - 1.0;
+        let (column, row) = (floor(within(p[0], last)), floor(within(p[1], last)));
+        let (across, down) = (p[0] - column, p[1] - row);
+        let at = whole_index(row * self.stride_f64 + column);
+        let stride = self.side + 1;
+        let (Some(&[s00, s10]), Some(&[s01, s11])) = (
+            self.column_sums.get(at..at + 2),
+            self.column_sums.get(at + stride..at + stride + 2),
+        ) else {
+            return [0.0; 4];
+        };
+        let (upper, lower) = (along(s00, s10, across), along(s01, s11, across));
+        along(upper, lower, down)
     }
 
     /// The pixel rows an edge inside the tile crosses.
@@ -706,7 +780,7 @@ mod tests {
             let (p, q) = ([x(on(across[0], 1)), on(ys[0], 2)], [x(on(across[1], 4)), on(ys[1], 8)]);
             let whole = Extent::WHOLE.within(SIDE);
             let (mut got, mut want) = ([0.0f64; 4], [0.0f64; 4]);
-            table.edge_inside(p, q, &mut got);
+            got = table.edge_inside(p, q, got);
             table.edge::<false>(whole, p, q, &mut want);
             for k in 0..4 {
                 prop_assert!((got[k] - want[k]).abs() <= 1e-12 * (1.0 + want[k].abs()), "{:?} vs {:?}", got, want);
@@ -740,10 +814,78 @@ mod tests {
             let (p, q) = ([x(across[0]), ys[0]], [x(across[1]), ys[1]]);
             let whole = Extent::WHOLE.within(TILE);
             let (mut got, mut want) = ([0.0f64; 4], [0.0f64; 4]);
-            table.edge_inside(p, q, &mut got);
+            got = table.edge_inside(p, q, got);
             table.edge::<false>(whole, p, q, &mut want);
             for k in 0..4 {
                 prop_assert!((got[k] - want[k]).abs() <= 1e-7, "{:?} vs {:?}", got, want);
+            }
+        }
+
+        /// An upright edge, read from the running sums at its ends, has the
+        /// general walk's sums up to rounding, in a small tile and in one of
+        /// the cache's size (where the running sums reach 2^16 and their
+        /// differences lose the most); on texel borders and the tile's too.
+        #[test]
+        fn an_upright_edge_is_the_general_walk(
+            seed in any::<u64>(),
+            x in 0.0f64..=1.0,
+            ys in prop::array::uniform2(0.0f64..=1.0),
+            snap in 0u8..8,
+            whole_tile in any::<bool>(),
+        ) {
+            let side = if whole_tile { 256 } else { SIDE };
+            let table = RowIntegrals::new(&texels_of(seed, side), side);
+            let on = |v: f64, bit: u8| {
+                let v = v * side as f64;
+                if snap & bit != 0 { v.round() } else { v }
+            };
+            let (p, q) = ([on(x, 1), on(ys[0], 2)], [on(x, 1), on(ys[1], 4)]);
+            let whole = Extent::WHOLE.within(side);
+            let (mut got, mut want) = ([0.0f64; 4], [0.0f64; 4]);
+            got = table.edge_inside(p, q, got);
+            table.edge::<false>(whole, p, q, &mut want);
+            for k in 0..4 {
+                prop_assert!((got[k] - want[k]).abs() <= 1e-9 * (1.0 + want[k].abs()), "{:?} vs {:?}", got, want);
+            }
+        }
+
+        /// Rectangles aligned with the texels but not on their borders, from
+        /// any corner (a level or an upright edge first) in either winding,
+        /// are read from the running sums at their corners, and sum each
+        /// texel by the area of it covered, as the walk edge by edge does.
+        #[test]
+        fn axis_aligned_rectangles_sum_the_covered_areas(
+            seed in any::<u64>(),
+            x in prop::array::uniform2(0.0f64..=SIDE as f64),
+            y in prop::array::uniform2(0.0f64..=SIDE as f64),
+            first in 0usize..4,
+            reversed in any::<bool>(),
+        ) {
+            let tex = texels(seed);
+            let table = RowIntegrals::new(&tex, SIDE);
+            let mut poly = [[x[0], y[0]], [x[1], y[0]], [x[1], y[1]], [x[0], y[1]]];
+            poly.rotate_left(first);
+            if reversed {
+                poly.reverse();
+            }
+            let area = 0.5 * (0..4).map(|k| {
+                let (a, b) = (poly[k], poly[(k + 1) % 4]);
+                a[0] * b[1] - b[0] * a[1]
+            }).sum::<f64>();
+            prop_assert!(table.rectangle(&poly).is_some());
+            // A corner moved off the rectangle makes it another polygon.
+            let mut moved = poly;
+            moved[first % 4][first % 2] += 1e-6;
+            prop_assert!(table.rectangle(&moved).is_none() || x[0] == x[1] || y[0] == y[1]);
+            let got = table.boundary(Extent::WHOLE, &poly);
+            let want = naive(&tex, &poly);
+            let mut walked = [0.0f64; 4];
+            for k in 0..4 {
+                walked = table.edge_inside(poly[k], poly[(k + 1) % 4], walked);
+            }
+            for k in 0..4 {
+                prop_assert!((got[k] * area.signum() - want[k]).abs() < 1e-9, "channel {}: {:?} vs {:?}", k, got, want);
+                prop_assert!((got[k] - walked[k]).abs() < 1e-9, "channel {}: {:?} vs {:?}", k, got, walked);
             }
         }
 
