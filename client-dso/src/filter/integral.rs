@@ -214,20 +214,29 @@ impl RowIntegrals {
             return None;
         };
         // `∫ F dy` along `p → q` upright is the running sum at `q` less that
-        // at `p`: from the level edge first, the two upright ones are
-        // `b → c` and `d → a`; from an upright one first, `a → b` and `c → d`.
-        let sign = if a[1] == b[1] && b[0] == c[0] && c[1] == d[1] && d[0] == a[0] {
-            1.0
+        // at `p`: from a level edge first, the two upright ones are `b → c`
+        // and `d → a`; from an upright one first, `a → b` and `c → d`, the
+        // same four corners in the other order, so the other sign.
+        let (sign, x1, y1) = if a[1] == b[1] && b[0] == c[0] && c[1] == d[1] && d[0] == a[0] {
+            (1.0, b[0], c[1])
         } else if a[0] == b[0] && b[1] == c[1] && c[0] == d[0] && d[1] == a[1] {
-            -1.0
+            (-1.0, c[0], b[1])
         } else {
             return None;
         };
-        // (One by one: through `map` they were calls.)
-        let (a, b) = (self.running_sum(a), self.running_sum(b));
-        let (c, d) = (self.running_sum(c), self.running_sum(d));
+        // Each corner's texel, found once per column and once per row.
+        let (column0, column1) = (self.cell(a[0]), self.cell(x1));
+        let (row0, row1) = (self.cell(a[1]), self.cell(y1));
+        let (s00, s10) = (
+            self.running_sum_in(column0, row0),
+            self.running_sum_in(column1, row0),
+        );
+        let (s11, s01) = (
+            self.running_sum_in(column1, row1),
+            self.running_sum_in(column0, row1),
+        );
         Some(std::array::from_fn(|k| {
-            sign * ((a[k] - b[k]) + (c[k] - d[k]))
+            sign * ((s00[k] - s10[k]) + (s11[k] - s01[k]))
         }))
     }
 
@@ -250,15 +259,29 @@ impl RowIntegrals {
     /// reads the corner texel and gives NaN).
     #[inline(always)]
     fn running_sum(&self, p: [f64; 2]) -> [f64; 4] {
-        let last = self.side_f64 - 1.0;
-        let (column, row) = (floor(within(p[0], last)), floor(within(p[1], last)));
-        let (across, down) = (p[0] - column, p[1] - row);
+        self.running_sum_in(self.cell(p[0]), self.cell(p[1]))
+    }
+
+    /// The texel (column or row, whole) holding `v` inside the tile, the
+    /// last one for `v` on the tile's far border, and `v` across it.
+    #[inline(always)]
+    fn cell(&self, v: f64) -> (f64, f64) {
+        let whole = floor(within(v, self.side_f64 - 1.0));
+        (whole, v - whole)
+    }
+
+    /// [`RowIntegrals::running_sum`] at a point given by its [`RowIntegrals::cell`]s.
+    #[inline(always)]
+    fn running_sum_in(&self, (column, across): (f64, f64), (row, down): (f64, f64)) -> [f64; 4] {
         let at = whole_index(row * self.stride_f64 + column);
         let stride = self.side + 1;
-        let (Some(&[s00, s10]), Some(&[s01, s11])) = (
-            self.column_sums.get(at..at + 2),
-            self.column_sums.get(at + stride..at + stride + 2),
-        ) else {
+        // The texel's corners in its row of corners and the next (one test
+        // of the bounds for both).
+        let Some((&[s00, s10, ..], &[s01, s11])) = self
+            .column_sums
+            .get(at..at + stride + 2)
+            .map(|corners| corners.split_at(stride))
+        else {
             return [0.0; 4];
         };
         let (upper, lower) = (along(s00, s10, across), along(s01, s11, across));
