@@ -12,15 +12,16 @@
 //! exactly those of weighing each texel by the area of it the polygon covers
 //! (see `coverage`, the reference the tests hold this to), up to rounding.
 //!
-//! An edge within one column of texels (a steep edge of a quad upright on
-//! the texture) reads `F` at the column's two corners only, and the rows it
-//! crosses whole add up to sums down the column: two more tables, of `F`
-//! summed down each column of corners and of `F` weighted by its row index
-//! summed so, give them in one step whatever their number (the edge's
-//! position across the texel moves linearly with the row, hence the
-//! weighted sums). An upright edge reads no row at all: the first of those
-//! tables is the running sum of the texels from the tile's corner, bilinear
-//! within a texel, and the edge's part is its difference between the ends.
+//! An edge within one column of texels (a steep edge of a quad nearly
+//! upright on the texture) reads `F` at the column's two corners only, and
+//! the rows it crosses whole add up to sums down the column: two more
+//! tables, of `F` summed down each column of corners and of `F` weighted by
+//! its row index summed so, give them in one step whatever their number
+//! (the edge's position across the texel moves linearly with the row, hence
+//! the weighted sums). An upright edge reads no row at all: the first of
+//! those tables is the running sum of the texels from the tile's corner,
+//! bilinear within a texel, and the edge's part is its difference between
+//! the ends.
 //!
 //! The tables are in `f64`: `G` grows with the square of the row's length
 //! (to about 35,000 across a tile), the weighted column sums with the cube
@@ -182,9 +183,10 @@ impl RowIntegrals {
     }
 
     /// [`RowIntegrals::edge`] within the tile's pixels (the extent is the
-    /// whole tile): an edge within one column of texels (any steep edge of
-    /// an upright quad) by [`RowIntegrals::edge_in_column`], with no plan
-    /// per row; any other by [`RowIntegrals::edge_planned`].
+    /// whole tile): an upright edge by [`RowIntegrals::edge_vertical`]; an
+    /// edge within one column of texels (any steep edge of a quad nearly
+    /// upright) by [`RowIntegrals::edge_in_column`], with no plan per row;
+    /// any other by [`RowIntegrals::edge_planned`].
     #[inline(always)]
     fn edge_inside(&self, p: [f64; 2], q: [f64; 2], mut sum: [f64; 4]) -> [f64; 4] {
         let Some(edge) = upwards(p, q) else {
