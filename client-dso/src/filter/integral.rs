@@ -208,8 +208,8 @@ impl RowIntegrals {
     /// edges as [`RowIntegrals::edge_vertical`] reads them, its level ones
     /// adding nothing, with no loop over edges. (Through the loop, where
     /// the sum goes to the stack and back from edge to edge, the lookup
-    /// bench's box took 10–40% longer, by how much varying from process to
-    /// process.)
+    /// bench's box took about a fifth longer, and in some processes nearly
+    /// twice as long.)
     #[inline(always)]
     fn rectangle(&self, verts: &[[f64; 2]]) -> Option<[f64; 4]> {
         let &[a, b, c, d] = verts else {
