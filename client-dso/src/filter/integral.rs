@@ -715,6 +715,19 @@ mod tests {
             .collect()
     }
 
+    /// An edge's sums by [`RowIntegrals::edge_inside`] and by the general
+    /// walk, in a tile `side` texels across.
+    fn inside_and_walked(
+        table: &RowIntegrals,
+        side: usize,
+        p: [f64; 2],
+        q: [f64; 2],
+    ) -> ([f64; 4], [f64; 4]) {
+        let mut walked = [0.0f64; 4];
+        table.edge::<false>(Extent::WHOLE.within(side), p, q, &mut walked);
+        (table.edge_inside(p, q, [0.0; 4]), walked)
+    }
+
     /// Each texel weighted by its clipped area, summed: the definition.
     fn naive(texels: &[u8], poly: &[[f64; 2]]) -> [f64; 4] {
         let mut sum = [0.0; 4];
@@ -803,10 +816,7 @@ mod tests {
             let on = |v: f64, bit: u8| if snap & bit != 0 { v.round() } else { v };
             let x = |t: f64| column as f64 + t;
             let (p, q) = ([x(on(across[0], 1)), on(ys[0], 2)], [x(on(across[1], 4)), on(ys[1], 8)]);
-            let whole = Extent::WHOLE.within(SIDE);
-            let (mut got, mut want) = ([0.0f64; 4], [0.0f64; 4]);
-            got = table.edge_inside(p, q, got);
-            table.edge::<false>(whole, p, q, &mut want);
+            let (got, want) = inside_and_walked(&table, SIDE, p, q);
             for k in 0..4 {
                 prop_assert!((got[k] - want[k]).abs() <= 1e-12 * (1.0 + want[k].abs()), "{:?} vs {:?}", got, want);
             }
@@ -837,10 +847,7 @@ mod tests {
             let table = RowIntegrals::new(&texels_of(seed, TILE), TILE);
             let x = |t: f64| column as f64 + t;
             let (p, q) = ([x(across[0]), ys[0]], [x(across[1]), ys[1]]);
-            let whole = Extent::WHOLE.within(TILE);
-            let (mut got, mut want) = ([0.0f64; 4], [0.0f64; 4]);
-            got = table.edge_inside(p, q, got);
-            table.edge::<false>(whole, p, q, &mut want);
+            let (got, want) = inside_and_walked(&table, TILE, p, q);
             for k in 0..4 {
                 prop_assert!((got[k] - want[k]).abs() <= 1e-7, "{:?} vs {:?}", got, want);
             }
@@ -865,10 +872,7 @@ mod tests {
                 if snap & bit != 0 { v.round() } else { v }
             };
             let (p, q) = ([on(x, 1), on(ys[0], 2)], [on(x, 1), on(ys[1], 4)]);
-            let whole = Extent::WHOLE.within(side);
-            let (mut got, mut want) = ([0.0f64; 4], [0.0f64; 4]);
-            got = table.edge_inside(p, q, got);
-            table.edge::<false>(whole, p, q, &mut want);
+            let (got, want) = inside_and_walked(&table, side, p, q);
             for k in 0..4 {
                 prop_assert!((got[k] - want[k]).abs() <= 1e-9 * (1.0 + want[k].abs()), "{:?} vs {:?}", got, want);
             }
