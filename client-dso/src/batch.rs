@@ -12,6 +12,7 @@ use crate::cache::{MixHash, Tile, TileCache};
 use crate::client::Texture;
 use crate::colour;
 use crate::error::{Error, Result};
+use crate::filter::area;
 use crate::filter::gaussian::Ellipses;
 use crate::filter::integral::RowIntegrals;
 use crate::filter::{Filter, Prepared, Scratch, Settings};
@@ -172,6 +173,7 @@ fn run_with(
     let mut general = 0;
     let mut index = 0;
     let mut ahead_from: Option<usize> = None;
+    let mut tiles_made_hot = 0;
     while index < quads.len() {
         if let Some(from) = ahead_from
             && let Some(kind) = kind
@@ -247,20 +249,26 @@ fn run_with(
             continue;
         }
         // An incoherent batch (a ray tracer's) rarely reads the tile the
-        // last lookup read: the rest of it is resolved ahead.
+        // last lookup read: the rest of it is resolved ahead. (Box lookups
+        // count the tiles they made hot, not their lookups on the general
+        // path: those past a clamped or black edge take it in any batch.)
         general += 1;
-        // (Not box lookups: their tiles are few and their sums long.)
+        let misses = if kind == Some(hot::BOX) {
+            tiles_made_hot
+        } else {
+            general
+        };
         if let Some(k) = kind
-            && k != hot::BOX
             && ahead_from.is_none()
-            && general > INCOHERENT_AFTER
-            && general * 4 > index
+            && misses > INCOHERENT_AFTER
+            && misses * 4 > index
         {
             let resolve = match k {
                 hot::POINT => resolve_ahead::<{ hot::POINT }>,
                 hot::BILINEAR => resolve_ahead::<{ hot::BILINEAR }>,
                 hot::TRILINEAR => resolve_ahead::<{ hot::TRILINEAR }>,
-                _ => resolve_ahead::<{ hot::GAUSSIAN }>,
+                hot::GAUSSIAN => resolve_ahead::<{ hot::GAUSSIAN }>,
+                _ => resolve_box_ahead,
             };
             resolve(texture, settings, quads, lanes, index, tiles, cache, ahead);
             ahead_from = Some(index);
@@ -304,6 +312,9 @@ fn run_with(
                     {
                         let (ox, oy) = layout.tile_origin(x, y);
                         let at = hot::slot(level);
+                        if !hot[at..at + 2].iter().flatten().any(|h| h.entry == entry) {
+                            tiles_made_hot += 1;
+                        }
                         if hot[at].is_some_and(|h| h.entry != entry) {
                             hot[at + 1] = hot[at];
                             plans[at + 1] = plans[at];
@@ -468,6 +479,17 @@ fn ahead_one(
     index: usize,
 ) -> hot::Step {
     let layout = &texture.pyramid;
+    if kind == hot::BOX {
+        // Its planned tile, with the tile's row integrals (see
+        // `resolve_box_ahead`).
+        return match (resolved[0], lanes.common[index]) {
+            (Some((h, _)), true) => match tiles.integrals_of(h) {
+                Some(table) => hot::box_in(texture, settings, &lanes.boxes[index], table, h),
+                None => hot::Step::Elsewhere,
+            },
+            _ => hot::Step::Elsewhere,
+        };
+    }
     let mut held: hot::Held<'_> = [None; hot::SLOTS];
     for (h, _) in resolved.iter().flatten() {
         held[hot::slot(h.level)] = tiles.hot(*h, layout);
@@ -527,6 +549,49 @@ fn resolve_ahead<const KIND: u8>(
             prefetch_index::prefetch_index(&tile.texels[..], *first);
             prefetch_index::prefetch_index(&tile.texels[..], *first + row);
         }
+    }
+}
+
+/// [`resolve_ahead`] for box lookups: each one's planned tile, the only one
+/// it reads (a neighbour whose gutter holds its texels has row integrals
+/// that differ in rounding), where the batch or the L1 has it, with the
+/// tile's row integrals made (as the general path makes them for it). A
+/// lookup without gets `[None; 2]` and takes the general path. (Prefetching
+/// the running sums each will read, here, made no difference in time.)
+#[allow(clippy::too_many_arguments)]
+fn resolve_box_ahead(
+    texture: &Texture,
+    _settings: &Settings,
+    quads: &[Quad],
+    lanes: &Lanes,
+    from: usize,
+    tiles: &mut BatchTiles,
+    cache: &TileCache,
+    ahead: &mut Vec<Ahead>,
+) {
+    let layout = &texture.pyramid;
+    ahead.clear();
+    for index in from..quads.len() {
+        let mut found: Ahead = [None; 2];
+        if lanes.common[index]
+            && let Some(quad) = area::InTile::new(&lanes.boxes[index], layout)
+        {
+            let (level, rect) = quad.reads();
+            if let Plan::One { x, y, shift } = source::plan(layout, level, rect)
+                && let Some(entry) = tiles.present((level, x, y), texture.id, cache)
+            {
+                tiles.integrate((level, x, y), cache);
+                let (ox, oy) = layout.tile_origin(x, y);
+                let hot = Hot {
+                    level,
+                    ox: ox - shift.0,
+                    oy: oy - shift.1,
+                    entry,
+                };
+                found[0] = Some((hot, 0));
+            }
+        }
+        ahead.push(found);
     }
 }
 

@@ -237,9 +237,7 @@ impl RowIntegrals {
             self.running_sum_in(column1, row1),
             self.running_sum_in(column0, row1),
         );
-        Some(std::array::from_fn(|k| {
-            sign * ((s00[k] - s10[k]) + (s11[k] - s01[k]))
-        }))
+        Some(channels(|k| sign * ((s00[k] - s10[k]) + (s11[k] - s01[k]))))
     }
 
     /// [`RowIntegrals::edge_inside`] of an edge upright at `x`: `∫ F dy`
@@ -253,7 +251,7 @@ impl RowIntegrals {
     #[inline(always)]
     fn edge_vertical(&self, (lo, hi, sign): Upwards, sum: [f64; 4]) -> [f64; 4] {
         let (below, above) = (self.running_sum(lo), self.running_sum(hi));
-        std::array::from_fn(|k| sum[k] + sign * (above[k] - below[k]))
+        channels(|k| sum[k] + sign * (above[k] - below[k]))
     }
 
     /// The sum of the texels, each weighted by the area of it covered, over
@@ -622,8 +620,16 @@ impl<const N: usize> Crossings<N> {
             return [0.0; 4];
         };
         let (ga, gb) = (integral(g0, f0, f1, x), integral(g1, h0, h1, self.xb[k]));
-        std::array::from_fn(|c| (gb[c] - ga[c]) * weight)
+        channels(|c| (gb[c] - ga[c]) * weight)
     }
+}
+
+/// `[f(0), f(1), f(2), f(3)]`, the four channels written out: a call of
+/// `std::array::from_fn`, which is not always inlined, is compiled apart
+/// from the AVX2 build that calls it, its lanes one by one.
+#[inline(always)]
+fn channels(mut f: impl FnMut(usize) -> f64) -> [f64; 4] {
+    [f(0), f(1), f(2), f(3)]
 }
 
 /// `F` at `x` across a texel (or, past it, going on linearly), from `F` at
@@ -631,14 +637,14 @@ impl<const N: usize> Crossings<N> {
 /// any stretch there whose midpoint is `x`.
 #[inline(always)]
 fn along(f0: [f64; 4], f1: [f64; 4], x: f64) -> [f64; 4] {
-    std::array::from_fn(|k| f0[k] + x * (f1[k] - f0[k]))
+    channels(|k| f0[k] + x * (f1[k] - f0[k]))
 }
 
 /// `G` at `x` (in `[0, 1]`) across a texel, from `G` at its left corner and
 /// `F` at both.
 #[inline(always)]
 fn integral(g0: [f64; 4], f0: [f64; 4], f1: [f64; 4], x: f64) -> [f64; 4] {
-    std::array::from_fn(|k| g0[k] + x * (f0[k] + 0.5 * x * (f1[k] - f0[k])))
+    channels(|k| g0[k] + x * (f0[k] + 0.5 * x * (f1[k] - f0[k])))
 }
 
 /// The texel holding `x` along a row whose texels read are `first` to
