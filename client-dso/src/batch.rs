@@ -51,6 +51,9 @@ struct Buffers {
     /// For the lookups of an incoherent batch: the tiles each reads (and the
     /// byte of its first texel there), resolved ahead.
     ahead: Vec<Ahead>,
+    /// For the box lookups of an incoherent batch: each one's quad at its
+    /// level and the tile it is planned onto, resolved ahead.
+    boxes_ahead: Vec<Option<(Hot, area::InTile)>>,
 }
 
 thread_local! {
@@ -77,6 +80,7 @@ pub fn run(
     buffers.pending.clear();
     buffers.missing.clear();
     buffers.ahead.clear();
+    buffers.boxes_ahead.clear();
     BUFFERS.with(|b| *b.borrow_mut() = buffers);
     outcome
 }
@@ -138,6 +142,7 @@ fn run_with(
         scratch,
         lanes,
         ahead,
+        boxes_ahead,
         other_textures: _,
     } = buffers;
     let area = settings.filter.covers_area();
@@ -180,8 +185,13 @@ fn run_with(
         {
             // An incoherent batch: each lookup reads the tiles resolved for
             // it ahead (see `resolve_ahead`), or takes the general path.
-            let (q, resolved) = (&quads[index], &ahead[index - from]);
-            match ahead_one(kind, resolved, tiles, texture, settings, q, lanes, index) {
+            let step = if kind == hot::BOX {
+                box_ahead_one(&boxes_ahead[index - from], tiles, settings)
+            } else {
+                let (q, resolved) = (&quads[index], &ahead[index - from]);
+                ahead_one(kind, resolved, tiles, texture, settings, q, lanes, index)
+            };
+            match step {
                 hot::Step::Value(value) => {
                     out[index] = value;
                     index += 1;
@@ -263,14 +273,25 @@ fn run_with(
             && misses > INCOHERENT_AFTER
             && misses * 4 > index
         {
-            let resolve = match k {
-                hot::POINT => resolve_ahead::<{ hot::POINT }>,
-                hot::BILINEAR => resolve_ahead::<{ hot::BILINEAR }>,
-                hot::TRILINEAR => resolve_ahead::<{ hot::TRILINEAR }>,
-                hot::GAUSSIAN => resolve_ahead::<{ hot::GAUSSIAN }>,
-                _ => resolve_box_ahead,
-            };
-            resolve(texture, settings, quads, lanes, index, tiles, cache, ahead);
+            if k == hot::BOX {
+                resolve_box_ahead(
+                    texture,
+                    quads.len(),
+                    lanes,
+                    index,
+                    tiles,
+                    cache,
+                    boxes_ahead,
+                );
+            } else {
+                let resolve = match k {
+                    hot::POINT => resolve_ahead::<{ hot::POINT }>,
+                    hot::BILINEAR => resolve_ahead::<{ hot::BILINEAR }>,
+                    hot::TRILINEAR => resolve_ahead::<{ hot::TRILINEAR }>,
+                    _ => resolve_ahead::<{ hot::GAUSSIAN }>,
+                };
+                resolve(texture, settings, quads, lanes, index, tiles, cache, ahead);
+            }
             ahead_from = Some(index);
             continue;
         }
@@ -479,17 +500,6 @@ fn ahead_one(
     index: usize,
 ) -> hot::Step {
     let layout = &texture.pyramid;
-    if kind == hot::BOX {
-        // Its planned tile, with the tile's row integrals (see
-        // `resolve_box_ahead`).
-        return match (resolved[0], lanes.common[index]) {
-            (Some((h, _)), true) => match tiles.integrals_of(h) {
-                Some(table) => hot::box_in(texture, settings, &lanes.boxes[index], table, h),
-                None => hot::Step::Elsewhere,
-            },
-            _ => hot::Step::Elsewhere,
-        };
-    }
     let mut held: hot::Held<'_> = [None; hot::SLOTS];
     for (h, _) in resolved.iter().flatten() {
         held[hot::slot(h.level)] = tiles.hot(*h, layout);
@@ -552,27 +562,43 @@ fn resolve_ahead<const KIND: u8>(
     }
 }
 
+/// A box lookup of an incoherent batch summed from the tile it was planned
+/// onto, resolved ahead (see [`resolve_box_ahead`]).
+#[inline]
+fn box_ahead_one(
+    resolved: &Option<(Hot, area::InTile)>,
+    tiles: &BatchTiles,
+    settings: &Settings,
+) -> hot::Step {
+    match resolved {
+        Some((h, quad)) => match tiles.integrals_of(*h) {
+            Some(table) => hot::box_in(settings, quad, table, *h),
+            None => hot::Step::Elsewhere,
+        },
+        None => hot::Step::Elsewhere,
+    }
+}
+
 /// [`resolve_ahead`] for box lookups: each one's planned tile, the only one
 /// it reads (a neighbour whose gutter holds its texels has row integrals
 /// that differ in rounding), where the batch or the L1 has it, with the
-/// tile's row integrals made (as the general path makes them for it). A
-/// lookup without gets `[None; 2]` and takes the general path. (Prefetching
-/// the running sums each will read, here, made no difference in time.)
-#[allow(clippy::too_many_arguments)]
+/// tile's row integrals made (as the general path makes them for it), and
+/// its quad at its level, kept for the sum. A lookup without gets `None`
+/// and takes the general path. (Prefetching the running sums each will
+/// read, here, made no difference in time.)
 fn resolve_box_ahead(
     texture: &Texture,
-    _settings: &Settings,
-    quads: &[Quad],
+    lookups: usize,
     lanes: &Lanes,
     from: usize,
     tiles: &mut BatchTiles,
     cache: &TileCache,
-    ahead: &mut Vec<Ahead>,
+    ahead: &mut Vec<Option<(Hot, area::InTile)>>,
 ) {
     let layout = &texture.pyramid;
     ahead.clear();
-    for index in from..quads.len() {
-        let mut found: Ahead = [None; 2];
+    for index in from..lookups {
+        let mut found = None;
         if lanes.common[index]
             && let Some(quad) = area::InTile::new(&lanes.boxes[index], layout)
         {
@@ -588,7 +614,7 @@ fn resolve_box_ahead(
                     oy: oy - shift.1,
                     entry,
                 };
-                found[0] = Some((hot, 0));
+                found = Some((hot, quad));
             }
         }
         ahead.push(found);

@@ -1164,24 +1164,19 @@ fn box_filter(
     Step::Value(finish(quad.mean(table, (t.ox, t.oy)), settings.output))
 }
 
-/// A box lookup from the tile `at` it is planned onto, found ahead (see
-/// `resolve_box_ahead`), and that tile's row integrals: summed as
-/// [`box_filter`] sums it, in the build [`crate::wide`] picks.
+/// A box lookup, its quad at its level, from the tile `at` it is planned
+/// onto, found ahead (see `resolve_box_ahead`), and that tile's row
+/// integrals: summed as [`box_filter`] sums it, in the build
+/// [`crate::wide`] picks.
 pub(super) fn box_in(
-    texture: &Texture,
     settings: &Settings,
-    fp: &Footprint,
+    quad: &area::InTile,
     table: &RowIntegrals,
     at: Hot,
 ) -> Step {
     crate::wide::vectorized(
         #[inline(always)]
-        || match area::InTile::new(fp, &texture.pyramid) {
-            Some(quad) if quad.reads().0 == at.level => {
-                Step::Value(finish(quad.mean(table, (at.ox, at.oy)), settings.output))
-            }
-            _ => Step::Elsewhere,
-        },
+        || Step::Value(finish(quad.mean(table, (at.ox, at.oy)), settings.output)),
     )
 }
 
