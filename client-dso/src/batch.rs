@@ -604,16 +604,10 @@ fn resolve_box_ahead(
         {
             let (level, rect) = quad.reads();
             if let Plan::One { x, y, shift } = source::plan(layout, level, rect)
-                && let Some(entry) = tiles.present((level, x, y), texture.id, cache)
+                && let Some(hot) =
+                    planned_at_hand(layout, level, (x, y), shift, texture.id, tiles, cache)
             {
                 tiles.integrate((level, x, y), cache);
-                let (ox, oy) = layout.tile_origin(x, y);
-                let hot = Hot {
-                    level,
-                    ox: ox - shift.0,
-                    oy: oy - shift.1,
-                    entry,
-                };
                 found = Some((hot, quad));
             }
         }
@@ -639,14 +633,8 @@ fn tile_at_hand(
     };
     let side = layout.tile_side() as i64;
     // The planned tile first: it holds the rectangle.
-    if let Some(entry) = tiles.present((level, x, y), texture, cache) {
-        let (ox, oy) = layout.tile_origin(x, y);
-        return Some(Hot {
-            level,
-            ox: ox - shift.0,
-            oy: oy - shift.1,
-            entry,
-        });
+    if let Some(hot) = planned_at_hand(layout, level, (x, y), shift, texture, tiles, cache) {
+        return Some(hot);
     }
     let (tiles_x, tiles_y) = layout.level_tiles(level);
     let size = layout.level_size(level);
@@ -670,6 +658,28 @@ fn tile_at_hand(
         }
     }
     None
+}
+
+/// Tile `(x, y)` of `level`, planned with `shift` (see [`Plan::One`]), as a
+/// hot tile, where the batch or the L1 has it.
+#[inline]
+fn planned_at_hand(
+    layout: &Pyramid,
+    level: u32,
+    (x, y): (u64, u64),
+    shift: (i64, i64),
+    texture: u64,
+    tiles: &mut BatchTiles,
+    cache: &TileCache,
+) -> Option<Hot> {
+    let entry = tiles.present((level, x, y), texture, cache)?;
+    let (ox, oy) = layout.tile_origin(x, y);
+    Some(Hot {
+        level,
+        ox: ox - shift.0,
+        oy: oy - shift.1,
+        entry,
+    })
 }
 
 /// Along one axis of `n` texels in `tiles` tiles: the planned tile `x` (with
