@@ -245,6 +245,118 @@ pub(crate) fn finish_linear8(isa: Isa, values: &[[f32; 4]; 8]) -> [[f32; 4]; 8] 
     values.map(|v| finish_linear(isa, v))
 }
 
+/// The level `(lod + bias) as u32` of eight lanes where every lane is
+/// `common` and gives the same (each `lod[k] + bias` in `[level, level +
+/// 1)`), else `None`. With AVX2, four lanes a comparison (the compiler's
+/// vectors of the loop packed each comparison into bytes: 36 instructions
+/// a block, here 14). Inside [`vectorized`]; the loop is the reference.
+#[inline(always)]
+pub(crate) fn one_level(isa: Isa, lod: &[f64; 8], common: &[bool; 8], bias: f64) -> Option<u32> {
+    let level = (lod[0] + bias) as u32;
+    let (low, high) = (level as f64, level as f64 + 1.0);
+    #[cfg(target_arch = "x86_64")]
+    if let Some(simd) = isa.0 {
+        use std::arch::x86_64::{__m256d, _CMP_GE_OQ, _CMP_LT_OQ};
+        let avx = simd.avx;
+        let all_common = u64::from_ne_bytes(common.map(u8::from)) == 0x0101_0101_0101_0101;
+        let (low, high, bias) = (
+            avx._mm256_set1_pd(low),
+            avx._mm256_set1_pd(high),
+            avx._mm256_set1_pd(bias),
+        );
+        let held = |h: usize| {
+            let l: __m256d =
+                pulp::cast([lod[4 * h], lod[4 * h + 1], lod[4 * h + 2], lod[4 * h + 3]]);
+            let l = avx._mm256_add_pd(l, bias);
+            avx._mm256_and_pd(
+                avx._mm256_cmp_pd::<_CMP_GE_OQ>(l, low),
+                avx._mm256_cmp_pd::<_CMP_LT_OQ>(l, high),
+            )
+        };
+        let every = avx._mm256_movemask_pd(avx._mm256_and_pd(held(0), held(1)));
+        return (all_common & (every == 0xf)).then_some(level);
+    }
+    let mut same = true;
+    for k in 0..8 {
+        let l = lod[k] + bias;
+        same &= common[k] & (l >= low) & (l < high);
+    }
+    same.then_some(level)
+}
+
+/// Eight point (`N` 1) or bilinear (`N` 2) lookups of one level whose texels
+/// all lie in one tile, read from its decoded texels (`side` pixels a side,
+/// the first texel `origin`, `scale` texels a unit) and finished for linear
+/// output straight into `out`: lane `k`'s [`finish_linear`] of the texel
+/// at `floor(x)` (point) or of [`bilerp`] of the 2 x 2 from
+/// `floor(x − 0.5)` (bilinear), as [`place_block`], [`bilerp8`] and
+/// [`finish_linear8`] give it. Whether it did; where not (a lane outside
+/// the tile, or where `floor` is not exact), `out` may hold some lanes and
+/// is to be written again. With AVX2, the lanes' texel indices and weights
+/// stay in registers from the placing to the store (through
+/// [`place_block`]'s arrays and [`bilerp8`]'s values, the same work took
+/// twice the instructions). Inside [`vectorized`]; the composition is the
+/// reference.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn decoded_finished8<const N: usize>(
+    isa: Isa,
+    u: &[f64; 8],
+    v: &[f64; 8],
+    scale: [f64; 2],
+    origin: [f64; 2],
+    side: usize,
+    side_f64: f64,
+    decoded: &[[f32; 4]],
+    out: &mut [[f32; 4]; 8],
+) -> bool {
+    let (offset, n) = if N == 1 { (0.0, 1.0) } else { (0.5, 2.0) };
+    #[cfg(target_arch = "x86_64")]
+    if let Some(simd) = isa.0 {
+        let tile = avx2::DecodedTile {
+            scale,
+            offset,
+            origin,
+            side,
+            side_f64,
+            decoded,
+        };
+        return avx2::decoded_finished8::<N>(simd, u, v, &tile, out);
+    }
+    let placed = place_block(isa, u, v, scale, offset, origin, side_f64, n);
+    if !(placed.exact && placed.inside) {
+        return false;
+    }
+    let mut values = [[0.0f32; 4]; 8];
+    if N == 1 {
+        for (value, &at) in values.iter_mut().zip(&placed.at) {
+            match decoded.get(at / 4) {
+                Some(texel) => *value = *texel,
+                None => return false,
+            }
+        }
+    } else {
+        let rows = |k: usize| decoded_rows(decoded, placed.at[k] / 4, side);
+        match bilerp8(isa, rows, &placed.fx, &placed.fy) {
+            Some(blended) => values = blended,
+            None => return false,
+        }
+    }
+    *out = finish_linear8(isa, &values);
+    true
+}
+
+/// The 2 x 2 decoded texels from texel `at` of a tile's `decoded` texels
+/// (`side` pixels a side, under 2^14): both rows in one slice of `side + 2`
+/// texels, one bounds check, which cannot overflow.
+#[inline(always)]
+pub(crate) fn decoded_rows(decoded: &[[f32; 4]], at: usize, side: usize) -> Option<[&[f32; 4]; 4]> {
+    let at = at as u32 as usize;
+    let rows = decoded.get(at..at + (side as u32 as usize + 2))?;
+    let (top, bottom) = (rows.first_chunk::<2>()?, rows.last_chunk::<2>()?);
+    Some([&top[0], &top[1], &bottom[0], &bottom[1]])
+}
+
 /// Where eight lanes read `n x n` texels (`n` 1 or 2) of one tile, from
 /// texel coordinates `x = u · scale[0] − offset`, `y = v · scale[1] −
 /// offset` of its level (see [`place_block`]).
@@ -421,7 +533,7 @@ mod avx2 {
     use crate::footprint::{CENTER_LIMIT, Footprint, MAX_EXTENT, Quad};
     use pulp::x86::V3;
     use std::arch::x86_64::{
-        __m256d, _CMP_EQ_OQ, _CMP_GE_OQ, _CMP_LE_OQ, _CMP_LT_OQ, _MM_FROUND_NO_EXC,
+        __m256d, __m256i, _CMP_EQ_OQ, _CMP_GE_OQ, _CMP_LE_OQ, _CMP_LT_OQ, _MM_FROUND_NO_EXC,
         _MM_FROUND_TO_ZERO,
     };
 
@@ -602,6 +714,118 @@ mod avx2 {
             pulp::cast(major),
             bools(simd, common),
         )
+    }
+
+    /// A tile's decoded texels and where they lie (see
+    /// `super::decoded_finished8`).
+    pub(super) struct DecodedTile<'d> {
+        pub scale: [f64; 2],
+        pub offset: f64,
+        pub origin: [f64; 2],
+        pub side: usize,
+        pub side_f64: f64,
+        pub decoded: &'d [[f32; 4]],
+    }
+
+    /// `super::decoded_finished8`: `place_block`'s arithmetic four lanes a
+    /// vector, the texel indices converted in the vector, each pair of
+    /// lanes' weights a permutation of the fractions' vector, and
+    /// `bilerp8`'s and `finish_linear8`'s arithmetic, in their order.
+    #[inline(always)]
+    pub(super) fn decoded_finished8<const N: usize>(
+        simd: V3,
+        u: &[f64; 8],
+        v: &[f64; 8],
+        tile: &DecodedTile<'_>,
+        out: &mut [[f32; 4]; 8],
+    ) -> bool {
+        use crate::filter::round::EXACT_BELOW;
+        use std::arch::x86_64::{__m128, __m128i, __m256};
+        let (avx, avx2) = (simd.avx, simd.avx2);
+        let set = |x: f64| avx._mm256_set1_pd(x);
+        let limit = tile.side_f64 - (N as f64 - 1.0);
+        let (off, below, zero) = (set(tile.offset), set(EXACT_BELOW), set(0.0));
+        let (lim, width) = (set(limit), set(tile.side_f64));
+        let abs = |x: __m256d| avx._mm256_andnot_pd(set(-0.0), x);
+        let lt = |a: __m256d, b: __m256d| avx._mm256_cmp_pd::<_CMP_LT_OQ>(a, b);
+        let ge = |a: __m256d, b: __m256d| avx._mm256_cmp_pd::<_CMP_GE_OQ>(a, b);
+        let and = |a: __m256d, b: __m256d| avx._mm256_and_pd(a, b);
+        // Per half of the lanes: texel indices, and the fractions.
+        let mut index = [[0u32; 4]; 2];
+        let mut fx: [__m128; 2] = [avx._mm256_castps256_ps128(avx._mm256_setzero_ps()); 2];
+        let mut fy = fx;
+        let mut good = 0xf;
+        for h in 0..2 {
+            let half = |a: &[f64; 8]| -> __m256d {
+                pulp::cast([a[4 * h], a[4 * h + 1], a[4 * h + 2], a[4 * h + 3]])
+            };
+            let x = avx._mm256_sub_pd(avx._mm256_mul_pd(half(u), set(tile.scale[0])), off);
+            let y = avx._mm256_sub_pd(avx._mm256_mul_pd(half(v), set(tile.scale[1])), off);
+            let (i, j) = (avx._mm256_floor_pd(x), avx._mm256_floor_pd(y));
+            let du = avx._mm256_sub_pd(i, set(tile.origin[0]));
+            let dv = avx._mm256_sub_pd(j, set(tile.origin[1]));
+            let held = and(
+                and(
+                    and(ge(du, zero), lt(du, lim)),
+                    and(ge(dv, zero), lt(dv, lim)),
+                ),
+                and(lt(abs(x), below), lt(abs(y), below)),
+            );
+            good &= avx._mm256_movemask_pd(held);
+            // Held, `dv * side + du` is an integer below 2^28.
+            let texel = avx._mm256_add_pd(avx._mm256_mul_pd(dv, width), du);
+            let at: __m128i = avx._mm256_cvttpd_epi32(texel);
+            index[h] = pulp::cast(at);
+            if N == 2 {
+                fx[h] = avx._mm256_cvtpd_ps(avx._mm256_sub_pd(x, i));
+                fy[h] = avx._mm256_cvtpd_ps(avx._mm256_sub_pd(y, j));
+            }
+        }
+        if good != 0xf {
+            return false;
+        }
+        // `finish_linear8`'s arithmetic of two lanes.
+        let finish = |x: __m256| {
+            let x = avx._mm256_max_ps(x, avx._mm256_setzero_ps());
+            let alpha =
+                avx._mm256_min_ps(avx._mm256_permute_ps::<0xff>(x), avx._mm256_set1_ps(1.0));
+            avx._mm256_min_ps(x, alpha)
+        };
+        let (pairs, _) = out.as_chunks_mut::<2>();
+        let texel =
+            |at: u32| -> Option<__m128> { Some(pulp::cast(*tile.decoded.get(at as usize)?)) };
+        for (p, pair) in pairs.iter_mut().enumerate() {
+            let (h, k) = (p / 2, 2 * (p % 2));
+            let (a, b) = (index[h][k], index[h][k + 1]);
+            let value = if N == 1 {
+                let (Some(a), Some(b)) = (texel(a), texel(b)) else {
+                    return false;
+                };
+                avx._mm256_set_m128(b, a)
+            } else {
+                let side = tile.side;
+                let rows = |at: u32| super::decoded_rows(tile.decoded, at as usize, side);
+                let (Some(a), Some(b)) = (rows(a), rows(b)) else {
+                    return false;
+                };
+                let both = |n: usize| -> __m256 {
+                    avx._mm256_set_m128(pulp::cast(*b[n]), pulp::cast(*a[n]))
+                };
+                // Lane `k`'s weight in the low half, `k + 1`'s in the high.
+                let spread: __m256i =
+                    pulp::cast([k, k, k, k, k + 1, k + 1, k + 1, k + 1].map(|x| x as u32));
+                let weight = |f: __m128| {
+                    avx2._mm256_permutevar8x32_ps(avx._mm256_castps128_ps256(f), spread)
+                };
+                let (wx, wy) = (weight(fx[h]), weight(fy[h]));
+                let lerp = |x: __m256, y: __m256, w: __m256| {
+                    avx._mm256_add_ps(x, avx._mm256_mul_ps(avx._mm256_sub_ps(y, x), w))
+                };
+                lerp(lerp(both(0), both(1), wx), lerp(both(2), both(3), wx), wy)
+            };
+            *pair = pulp::cast(finish(value));
+        }
+        true
     }
 
     /// `footprint::area_footprint_lane` of four quads, where each is common
@@ -914,6 +1138,77 @@ mod tests {
                 if plain.inside {
                     prop_assert_eq!(wide.at, plain.at);
                 }
+            }
+        }
+    }
+
+    /// A tile's decoded texels, made from a seed: each channel in `[0, 1]`,
+    /// as `colour::decode` gives them.
+    fn decoded_tile(side: usize, seed: u64) -> Vec<[f32; 4]> {
+        (0..side * side)
+            .map(|k| {
+                let mut x = (k as u64 ^ seed).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+                std::array::from_fn(|_| {
+                    x ^= x >> 29;
+                    x = x.wrapping_mul(0xbf58_476d_1ce4_e5b9);
+                    (x >> 40) as f32 / (1u64 << 24) as f32
+                })
+            })
+            .collect()
+    }
+
+    proptest! {
+        /// `decoded_finished8` in the AVX2 build is the composition of
+        /// `place_block`, the texels or `bilerp8`, and `finish_linear8` it
+        /// is in the loops' build: whether it wrote `out` and, where it did,
+        /// the same values, bit for bit, for point and bilinear lookups in
+        /// the tile, across its borders and of odd coordinates.
+        #[test]
+        fn decoded_finished8_is_the_composition(
+            (u, v, scale, _offset, origin, side, n) in placements(),
+            seed in prop::num::u64::ANY,
+        ) {
+            let decoded = decoded_tile(side as usize, seed);
+            let run = |isa: Isa| {
+                let mut out = [[f32::NAN; 4]; 8];
+                let args = (&u, &v, scale, origin, side as usize, side, &decoded[..]);
+                let done = match n {
+                    1.0 => decoded_finished8::<1>(isa, args.0, args.1, args.2, args.3, args.4, args.5, args.6, &mut out),
+                    _ => decoded_finished8::<2>(isa, args.0, args.1, args.2, args.3, args.4, args.5, args.6, &mut out),
+                };
+                (done, out.map(|v| v.map(f32::to_bits)))
+            };
+            let (wide, plain) = both(run);
+            prop_assert_eq!(wide.0, plain.0);
+            if plain.0 {
+                prop_assert_eq!(wide.1, plain.1);
+            }
+            // Where it wrote, it wrote what the lanes alone give.
+            let placed = place_block(Isa(None), &u, &v, scale, if n == 1.0 { 0.0 } else { 0.5 }, origin, side, n);
+            prop_assert_eq!(plain.0, placed.exact && placed.inside);
+        }
+
+        /// `one_level` in the AVX2 build is the loop's, on lods at and
+        /// about whole levels, odd values and lanes not common.
+        #[test]
+        fn one_level_is_the_loop(
+            base in 0u32..30,
+            offsets in prop::array::uniform8(prop_oneof![
+                4 => Just(0.0),
+                4 => -0.6f64..1.6,
+                1 => prop::sample::select(SPECIAL.to_vec()),
+            ]),
+            uncommon in prop::option::of(0usize..8),
+            bilinear in prop::bool::ANY,
+        ) {
+            let lod = offsets.map(|o| base as f64 + o);
+            let common = std::array::from_fn(|k| Some(k) != uncommon);
+            let bias = if bilinear { 0.5 } else { 0.0 };
+            let (wide, plain) = both(|isa| one_level(isa, &lod, &common, bias));
+            prop_assert_eq!(wide, plain);
+            if let Some(level) = plain {
+                prop_assert!(uncommon.is_none());
+                prop_assert!(lod.iter().all(|&l| (l + bias).floor() == level as f64));
             }
         }
     }

@@ -407,6 +407,24 @@ fn run_in<const KIND: u8>(
         }
         done += BLOCK;
     }
+    // The last lanes as a block too, ending at the last lookup: those it
+    // shares with the block before get the same values again, where one by
+    // one each took about as many instructions as a block.
+    let tail = quads.len().checked_sub(BLOCK).filter(|&start| start < done);
+    if let Some(start) = tail
+        && done < quads.len()
+    {
+        let chunk = |a: &[f64]| a[start..].first_chunk::<BLOCK>().copied();
+        let lanes = (chunk(u), chunk(v), chunk(lod));
+        let common = common[start..].first_chunk::<BLOCK>();
+        let o = out[start..].first_chunk_mut::<BLOCK>();
+        if let ((Some(u), Some(v), Some(l)), Some(k), Some(o)) = (lanes, common, o) {
+            let center = Centers { u: &u, v: &v };
+            if isotropic_block::<KIND>(hot, isa, settings.output, center, &l, k, o) {
+                done = quads.len();
+            }
+        }
+    }
     for at in done..quads.len() {
         let lane = ([u[at], v[at]], lod[at], common[at]);
         let step = isotropic::<KIND>(hot, texture, settings, &quads[at], lane);
@@ -431,7 +449,7 @@ struct Centers<'c> {
 /// once, when every one is `common` and reads the same level (the same
 /// pair), from hot tiles: each stage a loop over the lookups, which the
 /// compiler turns into vector instructions. Returns whether it wrote `out`
-/// (else it left it alone).
+/// (where not, what it may have written of it is to be written again).
 #[inline(always)]
 fn isotropic_block<const KIND: u8>(
     hot: &Held<'_>,
@@ -446,16 +464,10 @@ fn isotropic_block<const KIND: u8>(
     // level) is `level` for every lane: lods of common lanes are finite and
     // not negative.
     let bias = if KIND == TRILINEAR { 0.0 } else { 0.5 };
-    let level = (lod[0] + bias) as u32;
-    let (low, high) = (level as f64, level as f64 + 1.0);
-    let mut same = true;
-    for k in 0..BLOCK {
-        let l = lod[k] + bias;
-        same &= common[k] & (l >= low) & (l < high);
-    }
-    if !same {
+    let Some(level) = crate::wide::one_level(isa, lod, common, bias) else {
         return false;
-    }
+    };
+    let low = level as f64;
     if output == Output::Linear && decoded_block::<KIND>(hot, isa, level, center, lod, out) {
         return true;
     }
@@ -503,8 +515,8 @@ fn isotropic_block<const KIND: u8>(
 /// [`isotropic_block`] for linear output, from hot tiles whose texels are
 /// decoded: four loads a lane and the channels as one vector, no table
 /// look-up per channel. Whether it wrote `out` (not when a lane's texels are
-/// in neither hot tile of their level, or in one not decoded: then `out` is
-/// left alone).
+/// in neither hot tile of their level, or in one not decoded: then what it
+/// may have written of `out` is to be written again).
 #[inline(always)]
 fn decoded_block<const KIND: u8>(
     hot: &Held<'_>,
@@ -514,6 +526,26 @@ fn decoded_block<const KIND: u8>(
     lod: &[f64; BLOCK],
     out: &mut [[f32; 4]; BLOCK],
 ) -> bool {
+    if KIND != TRILINEAR
+        && let Some(first) = held(hot, level, 0)
+        && let Some(texels) = first.decoded
+    {
+        // Every lane in the level's first hot tile: from the placing to the
+        // store in one kernel.
+        let (u, v, scale, origin) = (center.u, center.v, first.scale, first.origin);
+        let (side, side_f64) = (first.side, first.side_f64);
+        let done = match KIND {
+            POINT => crate::wide::decoded_finished8::<1>(
+                isa, u, v, scale, origin, side, side_f64, texels, out,
+            ),
+            _ => crate::wide::decoded_finished8::<2>(
+                isa, u, v, scale, origin, side, side_f64, texels, out,
+            ),
+        };
+        if done {
+            return true;
+        }
+    }
     // Every hot tile of the levels read decoded, else none of the work.
     let decoded = |level: u32| {
         held(hot, level, 0).is_some()
@@ -644,9 +676,7 @@ fn decoded_values<const N: usize>(
 }
 
 /// Lane `k`'s 2 x 2 decoded texels, from `decoded` (a tile's, of `side`
-/// pixels a side). Its texel index fits u32 (tiles are under 2^14 pixels a
-/// side), and both rows lie in one slice of `side + 2` texels: one bounds
-/// check, which cannot overflow.
+/// pixels a side).
 #[inline(always)]
 fn decoded_texels<'d>(
     l: &Located<'_, '_>,
@@ -654,10 +684,7 @@ fn decoded_texels<'d>(
     decoded: &'d [[f32; 4]],
     side: usize,
 ) -> Option<[&'d [f32; 4]; 4]> {
-    let at = (l.at[k] / 4) as u32 as usize;
-    let rows = decoded.get(at..at + (side as u32 as usize + 2))?;
-    let (top, bottom) = (rows.first_chunk::<2>()?, rows.last_chunk::<2>()?);
-    Some([&top[0], &top[1], &bottom[0], &bottom[1]])
+    crate::wide::decoded_rows(decoded, l.at[k] / 4, side)
 }
 
 /// [`filter::mix`] of the coarser and finer level's values by `weight` (the
