@@ -57,7 +57,9 @@ struct Buffers {
 }
 
 thread_local! {
-    static BUFFERS: std::cell::RefCell<Buffers> = std::cell::RefCell::default();
+    /// Boxed: taking and putting back moves a pointer, where the buffers
+    /// themselves took about 400 instructions of copying a batch.
+    static BUFFERS: std::cell::RefCell<Option<Box<Buffers>>> = std::cell::RefCell::default();
 }
 
 /// Runs a batch. `fetch` is called at most once, with the keys the cache
@@ -72,7 +74,7 @@ pub fn run(
 ) -> Result<Outcome> {
     // Taken, not borrowed: a fetch that re-enters on this thread (or a
     // panic) costs fresh buffers, never a double borrow.
-    let mut buffers = BUFFERS.with(|b| std::mem::take(&mut *b.borrow_mut()));
+    let mut buffers = BUFFERS.with(|b| b.borrow_mut().take()).unwrap_or_default();
     buffers.keep_tiles_for(cache, texture.id);
     buffers.tiles.begin(cache, texture.id);
     let outcome = run_with(&mut buffers, texture, settings, quads, out, cache, fetch);
@@ -81,7 +83,7 @@ pub fn run(
     buffers.missing.clear();
     buffers.ahead.clear();
     buffers.boxes_ahead.clear();
-    BUFFERS.with(|b| *b.borrow_mut() = buffers);
+    BUFFERS.with(|b| *b.borrow_mut() = Some(buffers));
     outcome
 }
 

@@ -533,8 +533,8 @@ mod avx2 {
     use crate::footprint::{CENTER_LIMIT, Footprint, MAX_EXTENT, Quad};
     use pulp::x86::V3;
     use std::arch::x86_64::{
-        __m256d, __m256i, _CMP_EQ_OQ, _CMP_GE_OQ, _CMP_LE_OQ, _CMP_LT_OQ, _MM_FROUND_NO_EXC,
-        _MM_FROUND_TO_ZERO,
+        __m128, __m256, __m256d, __m256i, _CMP_EQ_OQ, _CMP_GE_OQ, _CMP_LE_OQ, _CMP_LT_OQ,
+        _MM_FROUND_NO_EXC, _MM_FROUND_TO_ZERO,
     };
 
     /// Corners `2h` and `2h + 1` of the four quads, each axis a vector of
@@ -727,6 +727,83 @@ mod avx2 {
         pub decoded: &'d [[f32; 4]],
     }
 
+    /// Four lanes of `super::decoded_finished8` placed, as `place_block`
+    /// places them: whether each is held (a mask's bits), their texel
+    /// indices (meaningless where not held) and, for `N` 2, the fractions.
+    /// (Functions, not closures, here: the closures were left out of line,
+    /// without AVX.)
+    #[inline(always)]
+    fn place_half<const N: usize>(
+        simd: V3,
+        u: __m256d,
+        v: __m256d,
+        tile: &DecodedTile<'_>,
+    ) -> (i32, [u32; 4], [__m128; 2]) {
+        use crate::filter::round::EXACT_BELOW;
+        let avx = simd.avx;
+        let limit = tile.side_f64 - (N as f64 - 1.0);
+        let off = avx._mm256_set1_pd(tile.offset);
+        let (zero, lim) = (avx._mm256_setzero_pd(), avx._mm256_set1_pd(limit));
+        let (below, sign) = (avx._mm256_set1_pd(EXACT_BELOW), avx._mm256_set1_pd(-0.0));
+        let x = avx._mm256_sub_pd(avx._mm256_mul_pd(u, avx._mm256_set1_pd(tile.scale[0])), off);
+        let y = avx._mm256_sub_pd(avx._mm256_mul_pd(v, avx._mm256_set1_pd(tile.scale[1])), off);
+        let (i, j) = (avx._mm256_floor_pd(x), avx._mm256_floor_pd(y));
+        let du = avx._mm256_sub_pd(i, avx._mm256_set1_pd(tile.origin[0]));
+        let dv = avx._mm256_sub_pd(j, avx._mm256_set1_pd(tile.origin[1]));
+        let within = |d: __m256d| {
+            avx._mm256_and_pd(
+                avx._mm256_cmp_pd::<_CMP_GE_OQ>(d, zero),
+                avx._mm256_cmp_pd::<_CMP_LT_OQ>(d, lim),
+            )
+        };
+        let exact = avx._mm256_and_pd(
+            avx._mm256_cmp_pd::<_CMP_LT_OQ>(avx._mm256_andnot_pd(sign, x), below),
+            avx._mm256_cmp_pd::<_CMP_LT_OQ>(avx._mm256_andnot_pd(sign, y), below),
+        );
+        let held = avx._mm256_and_pd(avx._mm256_and_pd(within(du), within(dv)), exact);
+        // Held, `dv * side + du` is an integer below 2^28.
+        let width = avx._mm256_set1_pd(tile.side_f64);
+        let texel = avx._mm256_add_pd(avx._mm256_mul_pd(dv, width), du);
+        let index: [u32; 4] = pulp::cast(avx._mm256_cvttpd_epi32(texel));
+        let fractions = match N {
+            1 => [avx._mm256_castps256_ps128(avx._mm256_setzero_ps()); 2],
+            _ => [
+                avx._mm256_cvtpd_ps(avx._mm256_sub_pd(x, i)),
+                avx._mm256_cvtpd_ps(avx._mm256_sub_pd(y, j)),
+            ],
+        };
+        (avx._mm256_movemask_pd(held), index, fractions)
+    }
+
+    /// `finish_linear8`'s arithmetic of two lanes.
+    #[inline(always)]
+    fn finish_pair(simd: V3, x: __m256) -> __m256 {
+        let avx = simd.avx;
+        let x = avx._mm256_max_ps(x, avx._mm256_setzero_ps());
+        let alpha = avx._mm256_min_ps(avx._mm256_permute_ps::<0xff>(x), avx._mm256_set1_ps(1.0));
+        avx._mm256_min_ps(x, alpha)
+    }
+
+    /// `bilerp8`'s arithmetic of two lanes, lane `k`'s texels `a` and
+    /// fractions the low half of `wx` and `wy`, lane `k + 1`'s `b` and the
+    /// high half.
+    #[inline(always)]
+    fn bilerp_pair(
+        simd: V3,
+        a: [&[f32; 4]; 4],
+        b: [&[f32; 4]; 4],
+        wx: __m256,
+        wy: __m256,
+    ) -> __m256 {
+        let avx = simd.avx;
+        let both =
+            |n: usize| -> __m256 { avx._mm256_set_m128(pulp::cast(*b[n]), pulp::cast(*a[n])) };
+        let (p, q, r, t) = (both(0), both(1), both(2), both(3));
+        let top = avx._mm256_add_ps(p, avx._mm256_mul_ps(avx._mm256_sub_ps(q, p), wx));
+        let bottom = avx._mm256_add_ps(r, avx._mm256_mul_ps(avx._mm256_sub_ps(t, r), wx));
+        avx._mm256_add_ps(top, avx._mm256_mul_ps(avx._mm256_sub_ps(bottom, top), wy))
+    }
+
     /// `super::decoded_finished8`: `place_block`'s arithmetic four lanes a
     /// vector, the texel indices converted in the vector, each pair of
     /// lanes' weights a permutation of the fractions' vector, and
@@ -739,91 +816,41 @@ mod avx2 {
         tile: &DecodedTile<'_>,
         out: &mut [[f32; 4]; 8],
     ) -> bool {
-        use crate::filter::round::EXACT_BELOW;
-        use std::arch::x86_64::{__m128, __m128i, __m256};
         let (avx, avx2) = (simd.avx, simd.avx2);
-        let set = |x: f64| avx._mm256_set1_pd(x);
-        let limit = tile.side_f64 - (N as f64 - 1.0);
-        let (off, below, zero) = (set(tile.offset), set(EXACT_BELOW), set(0.0));
-        let (lim, width) = (set(limit), set(tile.side_f64));
-        let abs = |x: __m256d| avx._mm256_andnot_pd(set(-0.0), x);
-        let lt = |a: __m256d, b: __m256d| avx._mm256_cmp_pd::<_CMP_LT_OQ>(a, b);
-        let ge = |a: __m256d, b: __m256d| avx._mm256_cmp_pd::<_CMP_GE_OQ>(a, b);
-        let and = |a: __m256d, b: __m256d| avx._mm256_and_pd(a, b);
-        // Per half of the lanes: texel indices, and the fractions.
-        let mut index = [[0u32; 4]; 2];
-        let mut fx: [__m128; 2] = [avx._mm256_castps256_ps128(avx._mm256_setzero_ps()); 2];
-        let mut fy = fx;
-        let mut good = 0xf;
-        for h in 0..2 {
-            let half = |a: &[f64; 8]| -> __m256d {
-                pulp::cast([a[4 * h], a[4 * h + 1], a[4 * h + 2], a[4 * h + 3]])
-            };
-            let x = avx._mm256_sub_pd(avx._mm256_mul_pd(half(u), set(tile.scale[0])), off);
-            let y = avx._mm256_sub_pd(avx._mm256_mul_pd(half(v), set(tile.scale[1])), off);
-            let (i, j) = (avx._mm256_floor_pd(x), avx._mm256_floor_pd(y));
-            let du = avx._mm256_sub_pd(i, set(tile.origin[0]));
-            let dv = avx._mm256_sub_pd(j, set(tile.origin[1]));
-            let held = and(
-                and(
-                    and(ge(du, zero), lt(du, lim)),
-                    and(ge(dv, zero), lt(dv, lim)),
-                ),
-                and(lt(abs(x), below), lt(abs(y), below)),
-            );
-            good &= avx._mm256_movemask_pd(held);
-            // Held, `dv * side + du` is an integer below 2^28.
-            let texel = avx._mm256_add_pd(avx._mm256_mul_pd(dv, width), du);
-            let at: __m128i = avx._mm256_cvttpd_epi32(texel);
-            index[h] = pulp::cast(at);
-            if N == 2 {
-                fx[h] = avx._mm256_cvtpd_ps(avx._mm256_sub_pd(x, i));
-                fy[h] = avx._mm256_cvtpd_ps(avx._mm256_sub_pd(y, j));
-            }
-        }
-        if good != 0xf {
+        let (u, v): ([__m256d; 2], [__m256d; 2]) = (pulp::cast(*u), pulp::cast(*v));
+        let (good0, index0, f0) = place_half::<N>(simd, u[0], v[0], tile);
+        let (good1, index1, f1) = place_half::<N>(simd, u[1], v[1], tile);
+        if (good0 & good1) != 0xf {
             return false;
         }
-        // `finish_linear8`'s arithmetic of two lanes.
-        let finish = |x: __m256| {
-            let x = avx._mm256_max_ps(x, avx._mm256_setzero_ps());
-            let alpha =
-                avx._mm256_min_ps(avx._mm256_permute_ps::<0xff>(x), avx._mm256_set1_ps(1.0));
-            avx._mm256_min_ps(x, alpha)
-        };
+        let (index, fractions) = ([index0, index1], [f0, f1]);
         let (pairs, _) = out.as_chunks_mut::<2>();
-        let texel =
-            |at: u32| -> Option<__m128> { Some(pulp::cast(*tile.decoded.get(at as usize)?)) };
         for (p, pair) in pairs.iter_mut().enumerate() {
             let (h, k) = (p / 2, 2 * (p % 2));
-            let (a, b) = (index[h][k], index[h][k + 1]);
+            let (a, b) = (index[h][k] as usize, index[h][k + 1] as usize);
             let value = if N == 1 {
-                let (Some(a), Some(b)) = (texel(a), texel(b)) else {
+                let (Some(a), Some(b)) = (tile.decoded.get(a), tile.decoded.get(b)) else {
                     return false;
                 };
-                avx._mm256_set_m128(b, a)
+                avx._mm256_set_m128(pulp::cast(*b), pulp::cast(*a))
             } else {
                 let side = tile.side;
-                let rows = |at: u32| super::decoded_rows(tile.decoded, at as usize, side);
-                let (Some(a), Some(b)) = (rows(a), rows(b)) else {
+                let rows = (
+                    super::decoded_rows(tile.decoded, a, side),
+                    super::decoded_rows(tile.decoded, b, side),
+                );
+                let (Some(a), Some(b)) = rows else {
                     return false;
                 };
-                let both = |n: usize| -> __m256 {
-                    avx._mm256_set_m128(pulp::cast(*b[n]), pulp::cast(*a[n]))
-                };
                 // Lane `k`'s weight in the low half, `k + 1`'s in the high.
-                let spread: __m256i =
-                    pulp::cast([k, k, k, k, k + 1, k + 1, k + 1, k + 1].map(|x| x as u32));
-                let weight = |f: __m128| {
-                    avx2._mm256_permutevar8x32_ps(avx._mm256_castps128_ps256(f), spread)
-                };
-                let (wx, wy) = (weight(fx[h]), weight(fy[h]));
-                let lerp = |x: __m256, y: __m256, w: __m256| {
-                    avx._mm256_add_ps(x, avx._mm256_mul_ps(avx._mm256_sub_ps(y, x), w))
-                };
-                lerp(lerp(both(0), both(1), wx), lerp(both(2), both(3), wx), wy)
+                let lanes = [k, k, k, k, k + 1, k + 1, k + 1, k + 1].map(|x| x as u32);
+                let spread: __m256i = pulp::cast(lanes);
+                let [fx, fy] = fractions[h];
+                let wx = avx2._mm256_permutevar8x32_ps(avx._mm256_castps128_ps256(fx), spread);
+                let wy = avx2._mm256_permutevar8x32_ps(avx._mm256_castps128_ps256(fy), spread);
+                bilerp_pair(simd, a, b, wx, wy)
             };
-            *pair = pulp::cast(finish(value));
+            *pair = pulp::cast(finish_pair(simd, value));
         }
         true
     }
