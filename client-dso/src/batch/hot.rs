@@ -408,8 +408,9 @@ fn run_in<const KIND: u8>(
         done += BLOCK;
     }
     // The last lanes as a block too, ending at the last lookup: those it
-    // shares with the block before get the same values again, where one by
-    // one each took about as many instructions as a block.
+    // shares with the block before get the same values again. (One by one
+    // they read the tile's bytes: trilinear took 171.7 instructions a
+    // lookup so against 166.9; point and bilinear about the same either way.)
     let tail = quads.len().checked_sub(BLOCK).filter(|&start| start < done);
     if let Some(start) = tail
         && done < quads.len()
