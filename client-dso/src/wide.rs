@@ -256,25 +256,9 @@ pub(crate) fn one_level(isa: Isa, lod: &[f64; 8], common: &[bool; 8], bias: f64)
     let (low, high) = (level as f64, level as f64 + 1.0);
     #[cfg(target_arch = "x86_64")]
     if let Some(simd) = isa.0 {
-        use std::arch::x86_64::{__m256d, _CMP_GE_OQ, _CMP_LT_OQ};
-        let avx = simd.avx;
         let all_common = u64::from_ne_bytes(common.map(u8::from)) == 0x0101_0101_0101_0101;
-        let (low, high, bias) = (
-            avx._mm256_set1_pd(low),
-            avx._mm256_set1_pd(high),
-            avx._mm256_set1_pd(bias),
-        );
-        let held = |h: usize| {
-            let l: __m256d =
-                pulp::cast([lod[4 * h], lod[4 * h + 1], lod[4 * h + 2], lod[4 * h + 3]]);
-            let l = avx._mm256_add_pd(l, bias);
-            avx._mm256_and_pd(
-                avx._mm256_cmp_pd::<_CMP_GE_OQ>(l, low),
-                avx._mm256_cmp_pd::<_CMP_LT_OQ>(l, high),
-            )
-        };
-        let every = avx._mm256_movemask_pd(avx._mm256_and_pd(held(0), held(1)));
-        return (all_common & (every == 0xf)).then_some(level);
+        let every = avx2::lods_within(simd, lod, bias, low, high);
+        return (all_common & every).then_some(level);
     }
     let mut same = true;
     for k in 0..8 {
@@ -716,6 +700,36 @@ mod avx2 {
         )
     }
 
+    /// Whether every `lod[k] + bias` is in `[low, high)` (see
+    /// `super::one_level`).
+    #[inline(always)]
+    pub(super) fn lods_within(simd: V3, lod: &[f64; 8], bias: f64, low: f64, high: f64) -> bool {
+        let avx = simd.avx;
+        let lod: [__m256d; 2] = pulp::cast(*lod);
+        let (low, high, bias) = (
+            avx._mm256_set1_pd(low),
+            avx._mm256_set1_pd(high),
+            avx._mm256_set1_pd(bias),
+        );
+        let (l0, l1) = (
+            avx._mm256_add_pd(lod[0], bias),
+            avx._mm256_add_pd(lod[1], bias),
+        );
+        let (low0, low1) = (
+            avx._mm256_cmp_pd::<_CMP_GE_OQ>(l0, low),
+            avx._mm256_cmp_pd::<_CMP_GE_OQ>(l1, low),
+        );
+        let (high0, high1) = (
+            avx._mm256_cmp_pd::<_CMP_LT_OQ>(l0, high),
+            avx._mm256_cmp_pd::<_CMP_LT_OQ>(l1, high),
+        );
+        let held = avx._mm256_and_pd(
+            avx._mm256_and_pd(low0, high0),
+            avx._mm256_and_pd(low1, high1),
+        );
+        avx._mm256_movemask_pd(held) == 0xf
+    }
+
     /// A tile's decoded texels and where they lie (see
     /// `super::decoded_finished8`).
     pub(super) struct DecodedTile<'d> {
@@ -738,6 +752,7 @@ mod avx2 {
         u: __m256d,
         v: __m256d,
         tile: &DecodedTile<'_>,
+        last: Option<f64>,
     ) -> (i32, [u32; 4], [__m128; 2]) {
         use crate::filter::round::EXACT_BELOW;
         let avx = simd.avx;
@@ -760,10 +775,18 @@ mod avx2 {
             avx._mm256_cmp_pd::<_CMP_LT_OQ>(avx._mm256_andnot_pd(sign, x), below),
             avx._mm256_cmp_pd::<_CMP_LT_OQ>(avx._mm256_andnot_pd(sign, y), below),
         );
-        let held = avx._mm256_and_pd(avx._mm256_and_pd(within(du), within(dv)), exact);
-        // Held, `dv * side + du` is an integer below 2^28.
+        // Held, `dv * side + du` is an integer below 2^28, and its texels
+        // lie in the decoded ones.
         let width = avx._mm256_set1_pd(tile.side_f64);
         let texel = avx._mm256_add_pd(avx._mm256_mul_pd(dv, width), du);
+        let held = avx._mm256_and_pd(avx._mm256_and_pd(within(du), within(dv)), exact);
+        let held = match last {
+            Some(last) => {
+                let read = avx._mm256_cmp_pd::<_CMP_LE_OQ>(texel, avx._mm256_set1_pd(last));
+                avx._mm256_and_pd(held, read)
+            }
+            None => held,
+        };
         let index: [u32; 4] = pulp::cast(avx._mm256_cvttpd_epi32(texel));
         let fractions = match N {
             1 => [avx._mm256_castps256_ps128(avx._mm256_setzero_ps()); 2],
@@ -804,6 +827,22 @@ mod avx2 {
         avx._mm256_add_ps(top, avx._mm256_mul_ps(avx._mm256_sub_ps(bottom, top), wy))
     }
 
+    /// The two rows of two texels from texel `index` of `decoded`, in the
+    /// slice of `reach` from it, `index` being at most `last` (= the length
+    /// less `reach`).
+    #[inline(always)]
+    #[allow(clippy::type_complexity)]
+    fn held_rows(
+        decoded: &[[f32; 4]],
+        index: u32,
+        last: usize,
+        reach: usize,
+    ) -> Option<(&[[f32; 4]; 2], &[[f32; 4]; 2])> {
+        let at = (index as usize).min(last);
+        let texels = &decoded[at..at + reach];
+        texels.first_chunk::<2>().zip(texels.last_chunk::<2>())
+    }
+
     /// `super::decoded_finished8`: `place_block`'s arithmetic four lanes a
     /// vector, the texel indices converted in the vector, each pair of
     /// lanes' weights a permutation of the fractions' vector, and
@@ -818,28 +857,41 @@ mod avx2 {
     ) -> bool {
         let (avx, avx2) = (simd.avx, simd.avx2);
         let (u, v): ([__m256d; 2], [__m256d; 2]) = (pulp::cast(*u), pulp::cast(*v));
-        let (good0, index0, f0) = place_half::<N>(simd, u[0], v[0], tile);
-        let (good1, index1, f1) = place_half::<N>(simd, u[1], v[1], tile);
+        // Bilinear, the texels a lane reads from its index: two rows' 2 in
+        // one slice of `side + 2`, and the last index that has them, which
+        // the placing holds every lane to.
+        let reach = tile.side as u32 as usize + 2;
+        let (last, held_to) = if N == 1 {
+            (0, None)
+        } else {
+            let Some(last) = tile.decoded.len().checked_sub(reach) else {
+                return false;
+            };
+            (last, Some(last as f64))
+        };
+        let (good0, index0, f0) = place_half::<N>(simd, u[0], v[0], tile, held_to);
+        let (good1, index1, f1) = place_half::<N>(simd, u[1], v[1], tile, held_to);
         if (good0 & good1) != 0xf {
             return false;
         }
+        // `min` says so to the compiler: two instructions, where the test of
+        // the slice's bounds took four (a point's `get`, two).
+        let decoded = tile.decoded;
         let (index, fractions) = ([index0, index1], [f0, f1]);
         let (pairs, _) = out.as_chunks_mut::<2>();
         for (p, pair) in pairs.iter_mut().enumerate() {
             let (h, k) = (p / 2, 2 * (p % 2));
-            let (a, b) = (index[h][k] as usize, index[h][k + 1] as usize);
+            let (a, b) = (index[h][k], index[h][k + 1]);
             let value = if N == 1 {
-                let (Some(a), Some(b)) = (tile.decoded.get(a), tile.decoded.get(b)) else {
+                let (Some(a), Some(b)) = (decoded.get(a as usize), decoded.get(b as usize)) else {
                     return false;
                 };
                 avx._mm256_set_m128(pulp::cast(*b), pulp::cast(*a))
             } else {
-                let side = tile.side;
-                let rows = (
-                    super::decoded_rows(tile.decoded, a, side),
-                    super::decoded_rows(tile.decoded, b, side),
-                );
-                let (Some(a), Some(b)) = rows else {
+                let (Some(([p, q], [r, t])), Some(([p1, q1], [r1, t1]))) = (
+                    held_rows(decoded, a, last, reach),
+                    held_rows(decoded, b, last, reach),
+                ) else {
                     return false;
                 };
                 // Lane `k`'s weight in the low half, `k + 1`'s in the high.
@@ -848,7 +900,7 @@ mod avx2 {
                 let [fx, fy] = fractions[h];
                 let wx = avx2._mm256_permutevar8x32_ps(avx._mm256_castps128_ps256(fx), spread);
                 let wy = avx2._mm256_permutevar8x32_ps(avx._mm256_castps128_ps256(fy), spread);
-                bilerp_pair(simd, a, b, wx, wy)
+                bilerp_pair(simd, [p, q, r, t], [p1, q1, r1, t1], wx, wy)
             };
             *pair = pulp::cast(finish_pair(simd, value));
         }
@@ -1189,16 +1241,20 @@ mod tests {
         /// `place_block`, the texels or `bilerp8`, and `finish_linear8` it
         /// is in the loops' build: whether it wrote `out` and, where it did,
         /// the same values, bit for bit, for point and bilinear lookups in
-        /// the tile, across its borders and of odd coordinates.
+        /// the tile, across its borders and of odd coordinates, also where
+        /// fewer texels are given than the tile has.
         #[test]
         fn decoded_finished8_is_the_composition(
             (u, v, scale, _offset, origin, side, n) in placements(),
             seed in prop::num::u64::ANY,
+            short_by in prop_oneof![3 => Just(0usize), 1 => 1usize..40],
         ) {
             let decoded = decoded_tile(side as usize, seed);
+            // Fewer texels than the tile has: lanes reading past them fail.
+            let decoded = &decoded[..decoded.len().saturating_sub(short_by)];
             let run = |isa: Isa| {
                 let mut out = [[f32::NAN; 4]; 8];
-                let args = (&u, &v, scale, origin, side as usize, side, &decoded[..]);
+                let args = (&u, &v, scale, origin, side as usize, side, decoded);
                 let done = match n {
                     1.0 => decoded_finished8::<1>(isa, args.0, args.1, args.2, args.3, args.4, args.5, args.6, &mut out),
                     _ => decoded_finished8::<2>(isa, args.0, args.1, args.2, args.3, args.4, args.5, args.6, &mut out),
@@ -1212,7 +1268,12 @@ mod tests {
             }
             // Where it wrote, it wrote what the lanes alone give.
             let placed = place_block(Isa(None), &u, &v, scale, if n == 1.0 { 0.0 } else { 0.5 }, origin, side, n);
-            prop_assert_eq!(plain.0, placed.exact && placed.inside);
+            let placed = placed.exact && placed.inside;
+            if short_by == 0 {
+                prop_assert_eq!(plain.0, placed);
+            } else {
+                prop_assert!(placed || !plain.0);
+            }
         }
 
         /// `one_level` in the AVX2 build is the loop's, on lods at and
