@@ -356,18 +356,23 @@ fn lane_axes(quad: &Quad, (w, h): (f64, f64), width: f64) -> (Scaled, bool) {
         0.25 * (p0[0] + p1[0] + p2[0] + p3[0]),
         0.25 * (p0[1] + p1[1] + p2[1] + p3[1]),
     ];
-    // `scaled` multiplies by a width of 1 or not at all: the same numbers.
+    // `scaled` halves the sums, then multiplies by a width of 1 or not at
+    // all: the same numbers, by one product (halving is exact but where
+    // the sum or its product is subnormal, and then the lane's axes, whose
+    // squares in texels are 0, make it not common).
+    let half_width = 0.5 * width;
     let a = [
-        0.5 * ((p1[0] - p0[0]) + (p2[0] - p3[0])) * width,
-        0.5 * ((p1[1] - p0[1]) + (p2[1] - p3[1])) * width,
+        ((p1[0] - p0[0]) + (p2[0] - p3[0])) * half_width,
+        ((p1[1] - p0[1]) + (p2[1] - p3[1])) * half_width,
     ];
     let b = [
-        0.5 * ((p3[0] - p0[0]) + (p2[0] - p1[0])) * width,
-        0.5 * ((p3[1] - p0[1]) + (p2[1] - p1[1])) * width,
+        ((p3[0] - p0[0]) + (p2[0] - p1[0])) * half_width,
+        ((p3[1] - p0[1]) + (p2[1] - p1[1])) * half_width,
     ];
     // The axes' bounds below hold only for finite axes (NaN and ∞ fail
-    // them, as do overflowing squares), so the centre is the one to test.
-    let finite = all_finite(c);
+    // them, as do overflowing squares), so the centre is the one to test
+    // (as `all_finite` does, from its first product).
+    let finite = c[0] * 0.0 + c[1] * 0.0 == 0.0;
     let at = [a[0] * w, a[1] * h];
     let bt = [b[0] * w, b[1] * h];
     let scaled = Scaled {

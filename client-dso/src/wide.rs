@@ -594,8 +594,8 @@ mod avx2 {
     ) -> Axes {
         let avx = simd.avx;
         let ([p0, p1], [p2, p3]) = (corners(simd, quads, 0), corners(simd, quads, 1));
-        let (quarter, half) = (avx._mm256_set1_pd(0.25), avx._mm256_set1_pd(0.5));
-        let w = avx._mm256_set1_pd(width);
+        let quarter = avx._mm256_set1_pd(0.25);
+        let half_width = avx._mm256_set1_pd(0.5 * width);
         let (mut c, mut a, mut b) = ([quarter; 2], [quarter; 2], [quarter; 2]);
         for d in 0..2 {
             let sum = avx._mm256_add_pd(avx._mm256_add_pd(p0[d], p1[d]), p2[d]);
@@ -604,12 +604,12 @@ mod avx2 {
                 avx._mm256_sub_pd(p1[d], p0[d]),
                 avx._mm256_sub_pd(p2[d], p3[d]),
             );
-            a[d] = avx._mm256_mul_pd(avx._mm256_mul_pd(half, along_a), w);
+            a[d] = avx._mm256_mul_pd(along_a, half_width);
             let along_b = avx._mm256_add_pd(
                 avx._mm256_sub_pd(p3[d], p0[d]),
                 avx._mm256_sub_pd(p2[d], p1[d]),
             );
-            b[d] = avx._mm256_mul_pd(avx._mm256_mul_pd(half, along_b), w);
+            b[d] = avx._mm256_mul_pd(along_b, half_width);
         }
         let texels = [avx._mm256_set1_pd(texels_u), avx._mm256_set1_pd(texels_v)];
         let at = [
@@ -621,12 +621,9 @@ mod avx2 {
             avx._mm256_mul_pd(b[1], texels[1]),
         ];
         let zero = avx._mm256_setzero_pd();
-        // `0 + c₀·0 + c₁·0 == 0`: false where a coordinate is NaN or ±∞.
+        // `c₀·0 + c₁·0 == 0`: false where a coordinate is NaN or ±∞.
         let finite = avx._mm256_cmp_pd::<_CMP_EQ_OQ>(
-            avx._mm256_add_pd(
-                avx._mm256_add_pd(zero, avx._mm256_mul_pd(c[0], zero)),
-                avx._mm256_mul_pd(c[1], zero),
-            ),
+            avx._mm256_add_pd(avx._mm256_mul_pd(c[0], zero), avx._mm256_mul_pd(c[1], zero)),
             zero,
         );
         let limit = avx._mm256_set1_pd(MAX_EXTENT * MAX_EXTENT);
@@ -867,7 +864,8 @@ mod avx2 {
             let Some(last) = tile.decoded.len().checked_sub(reach) else {
                 return false;
             };
-            (last, Some(last as f64))
+            // (As `i64`, one instruction: a slice's length is below 2^63.)
+            (last, Some(last as i64 as f64))
         };
         let (good0, index0, f0) = place_half::<N>(simd, u[0], v[0], tile, held_to);
         let (good1, index1, f1) = place_half::<N>(simd, u[1], v[1], tile, held_to);
