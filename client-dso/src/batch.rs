@@ -181,6 +181,28 @@ fn run_with(
     let mut index = 0;
     let mut ahead_from: Option<usize> = None;
     let mut tiles_made_hot = 0;
+    // The first lookup's tiles, where the batch or the L1 holds them, made
+    // hot before anything reads them (the thread's batches on one texture
+    // keep their tiles): the lookup then goes the hot way with the rest,
+    // where through the general path's plan and filter it cost about 1,000
+    // instructions a batch.
+    if index < quads.len()
+        && let Some(kind) = kind.filter(|&k| k != hot::BOX)
+    {
+        let first = match kind {
+            hot::POINT => hot_at_hand::<{ hot::POINT }>,
+            hot::BILINEAR => hot_at_hand::<{ hot::BILINEAR }>,
+            hot::TRILINEAR => hot_at_hand::<{ hot::TRILINEAR }>,
+            _ => hot_at_hand::<{ hot::GAUSSIAN }>,
+        };
+        for h in first(texture, settings, quads, lanes, index, tiles, cache)
+            .into_iter()
+            .flatten()
+            .flatten()
+        {
+            hot[hot::slot(h.level)] = Some(h);
+        }
+    }
     while index < quads.len() {
         if let Some(from) = ahead_from
             && let Some(kind) = kind
@@ -562,6 +584,33 @@ fn resolve_ahead<const KIND: u8>(
             prefetch_index::prefetch_index(&tile.texels[..], *first + row);
         }
     }
+}
+
+/// The tiles at hand that hold the texels lookup `index` reads (see
+/// [`tile_at_hand`]), when there are such tiles for all of them.
+#[allow(clippy::too_many_arguments)]
+fn hot_at_hand<const KIND: u8>(
+    texture: &Texture,
+    settings: &Settings,
+    quads: &[Quad],
+    lanes: &Lanes,
+    index: usize,
+    tiles: &mut BatchTiles,
+    cache: &TileCache,
+) -> Option<[Option<Hot>; 2]> {
+    let reads = hot::reads::<KIND>(texture, settings, quads.get(index)?, lanes, index)?;
+    let mut found = [None; 2];
+    for (slot, (level, rect)) in found.iter_mut().zip(reads.into_iter().flatten()) {
+        *slot = Some(tile_at_hand(
+            &texture.pyramid,
+            level,
+            rect,
+            texture.id,
+            tiles,
+            cache,
+        )?);
+    }
+    Some(found)
 }
 
 /// A box lookup of an incoherent batch summed from the tile it was planned
