@@ -183,9 +183,9 @@ fn run_with(
     let mut tiles_made_hot = 0;
     // The first lookup's tiles, where the batch or the L1 holds them, made
     // hot before anything reads them (the thread's batches on one texture
-    // keep their tiles): the lookup then goes the hot way with the rest,
-    // where through the general path's plan and filter it cost about 1,000
-    // instructions a batch.
+    // keep their tiles): the lookup then goes the hot way with the rest.
+    // (Through the general path's plan and filter, the lookup bench's point
+    // batches took 440 instructions more, bilinear 560, trilinear 1,360.)
     if index < quads.len()
         && let Some(kind) = kind.filter(|&k| k != hot::BOX)
     {
