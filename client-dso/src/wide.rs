@@ -56,12 +56,14 @@ pub(crate) fn opaque_rgba(c: &[[f32; 8]; 3], out: &mut [[f32; 4]; 8]) {
         let avx = simd.avx;
         let (zero, one) = (avx._mm256_set1_ps(0.0), avx._mm256_set1_ps(1.0));
         // `x > 0 ? x : 0`, then `x < 1 ? x : 1`, as `bound` (NaN and −0 give
-        // +0): the instructions' own rule for their second operand.
-        let bound = |x: [f32; 8]| {
-            let x: __m256 = pulp::cast(x);
-            avx._mm256_min_ps(avx._mm256_max_ps(x, zero), one)
-        };
-        let (r, g, b) = (bound(c[0]), bound(c[1]), bound(c[2]));
+        // +0): the instructions' own rule for their second operand. (Written
+        // out: as a closure it was left out of line, without AVX.)
+        let [r, g, b]: [__m256; 3] = pulp::cast(*c);
+        let (r, g, b) = (
+            avx._mm256_min_ps(avx._mm256_max_ps(r, zero), one),
+            avx._mm256_min_ps(avx._mm256_max_ps(g, zero), one),
+            avx._mm256_min_ps(avx._mm256_max_ps(b, zero), one),
+        );
         // r0 g0 r1 g1 | r4 g4 r5 g5, and so on.
         let (rg_low, rg_high) = (avx._mm256_unpacklo_ps(r, g), avx._mm256_unpackhi_ps(r, g));
         let (ba_low, ba_high) = (
@@ -988,7 +990,9 @@ mod avx2 {
         let negated = avx._mm256_xor_pd(log2, avx._mm256_set1_pd(-0.0));
         let lod: [f64; 4] = pulp::cast(clamp(simd, negated, [0.0, max_level as f64]));
         let limit = [-CENTER_LIMIT, CENTER_LIMIT];
-        let center = pairs(simd, axes.center.map(|c| clamp(simd, c, limit)));
+        // (Written out: through `map`'s closure, out of line, without AVX.)
+        let [cu, cv] = axes.center;
+        let center = pairs(simd, [clamp(simd, cu, limit), clamp(simd, cv, limit)]);
         let (major, minor) = (pairs(simd, major), pairs(simd, minor));
         let level: [u64; 4] = pulp::cast(level);
         let probes: [i32; 4] = pulp::cast(avx._mm256_cvttpd_epi32(probes));
