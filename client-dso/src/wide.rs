@@ -90,6 +90,29 @@ pub(crate) fn opaque_rgba(c: &[[f32; 8]; 3], out: &mut [[f32; 4]; 8]) {
     }
 }
 
+/// `sum[k] * scale` as `f32`, bounded by [`colour::bound`](crate::colour::bound)`(_, 1)`
+/// (NaN and −0 give +0): a box's mean from its four channels' sums. With
+/// AVX2, one multiply, two bounds and one conversion of all four (bounded
+/// before the conversion, which then rounds into [0, 1]: the same values;
+/// the compiler's version of the loop split the channels in two halves,
+/// and the sums before it with them). Inside [`vectorized`]; the loop is
+/// the reference.
+#[inline(always)]
+pub(crate) fn unit_scaled(sum: [f64; 4], scale: f64) -> [f32; 4] {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(simd) = v3() {
+        let avx = simd.avx;
+        let v = avx._mm256_mul_pd(pulp::cast(sum), avx._mm256_set1_pd(scale));
+        // `x > 0 ? x : 0`, then `x < 1 ? x : 1`: the instructions' rule
+        // for their second operand, as `bound`'s comparisons.
+        let v = avx._mm256_max_pd(v, avx._mm256_setzero_pd());
+        let v = avx._mm256_min_pd(v, avx._mm256_set1_pd(1.0));
+        return pulp::cast(avx._mm256_cvtpd_ps(v));
+    }
+    let v = |k: usize| crate::colour::bound((sum[k] * scale) as f32, 1.0);
+    [v(0), v(1), v(2), v(3)]
+}
+
 /// The instructions [`vectorized`] runs with, asked once for many lanes
 /// (asked per lane, it costs five instructions each).
 #[derive(Clone, Copy)]
@@ -1054,6 +1077,30 @@ mod tests {
             vectorized(|| opaque_rgba(&c, &mut got));
             BASELINE.set(false);
             prop_assert_eq!(got.map(|v| v.map(f32::to_bits)), want.map(|v| v.map(f32::to_bits)));
+        }
+    }
+
+    proptest! {
+        /// The AVX2 build of `unit_scaled` is the loop's, bit for bit, for
+        /// any sums and scales (NaN, −0, the infinities, and values that
+        /// round to 1 or past it among them).
+        #[test]
+        fn unit_scaled_is_the_loop(
+            sum in prop::array::uniform4(prop::num::f64::ANY),
+            special in prop::collection::vec((0usize..4, 0usize..8), 0..4),
+            scale in prop_oneof![Just(1.0), prop::num::f64::ANY, 1e-3f64..1e3],
+            baseline in prop::bool::ANY,
+        ) {
+            let mut sum = sum;
+            let near_one = [1.0 - f64::EPSILON, 1.0 + f64::EPSILON, 1.0 - 1e-9];
+            for (k, s) in special {
+                sum[k] = [f64::NAN, -0.0, 0.0, f64::INFINITY, f64::NEG_INFINITY, near_one[0], near_one[1], near_one[2]][s];
+            }
+            let want = sum.map(|s| crate::colour::bound((s * scale) as f32, 1.0));
+            BASELINE.set(baseline);
+            let got = vectorized(|| unit_scaled(sum, scale));
+            BASELINE.set(false);
+            prop_assert_eq!(got.map(f32::to_bits), want.map(f32::to_bits));
         }
     }
 

@@ -16,7 +16,7 @@
 
 use super::coverage::Grid;
 use super::integral::{Extent, RowIntegrals};
-use super::round::{EXACT_BELOW, ceil};
+use super::round::{EXACT_BELOW, ceil, floor, small_whole};
 use super::{Scratch, texels};
 use crate::colour::decode;
 use crate::footprint::{Footprint, cross, length};
@@ -282,13 +282,14 @@ impl Shape {
         if !(small(min_x, max_x) && small(min_y, max_y)) {
             return None;
         }
-        let x0 = Layout::texel_index(min_x);
-        let y0 = Layout::texel_index(min_y);
+        // Inside ±EXACT_BELOW: whole numbers there convert exactly.
+        let x0 = small_whole(floor(min_x));
+        let y0 = small_whole(floor(min_y));
         let rect = TexelRect {
             x0,
             y0,
-            x1: (ceil(max_x) as i64).max(x0 + 1),
-            y1: (ceil(max_y) as i64).max(y0 + 1),
+            x1: small_whole(ceil(max_x)).max(x0 + 1),
+            y1: small_whole(ceil(max_y)).max(y0 + 1),
         };
         Some(Shape {
             corners,
@@ -463,11 +464,17 @@ fn part<S: TileSource + ?Sized>(
 #[inline(always)]
 fn sum_in(table: &RowIntegrals, origin: (i64, i64), extent: Extent, poly: &[[f64; 2]]) -> [f64; 4] {
     let origin = [origin.0 as f64, origin.1 as f64];
-    let mut local = [[0.0; 2]; CLIPPED];
-    for (l, p) in local.iter_mut().zip(poly) {
-        *l = [p[0] - origin[0], p[1] - origin[1]];
+    let local = |p: [f64; 2]| [p[0] - origin[0], p[1] - origin[1]];
+    // A whole quad's corners as they are (no array of the clipped size to
+    // fill and copy through).
+    if let &[a, b, c, d] = poly {
+        return table.boundary(extent, &[local(a), local(b), local(c), local(d)]);
     }
-    table.boundary(extent, &local[..poly.len().min(CLIPPED)])
+    let mut clipped = [[0.0; 2]; CLIPPED];
+    for (l, &p) in clipped.iter_mut().zip(poly) {
+        *l = local(p);
+    }
+    table.boundary(extent, &clipped[..poly.len().min(CLIPPED)])
 }
 
 /// The pixels of tile `(x, y)` that hold texels of the level, on a clamped
@@ -681,21 +688,21 @@ pub(super) fn by_slices<S: TileSource + ?Sized>(
             }
         }
     }
-    mean(sum, total)
+    crate::wide::vectorized(
+        #[inline(always)]
+        || mean(sum, total),
+    )
 }
 
-/// `sum / total`, bounded: 0 for a total that is not finite or is zero.
+/// `sum / total`, bounded to [0, 1] (NaN, from an overflowing share, and
+/// −0 as +0): 0 for a total that is not finite or is zero. Inside
+/// [`crate::wide::vectorized`].
 #[inline(always)]
 fn mean(sum: [f64; 4], total: f64) -> [f32; 4] {
     if !total.is_finite() || total == 0.0 {
         return [0.0; 4];
     }
-    let scale = 1.0 / total;
-    // NaN (from an overflowing share) must not survive the clamp.
-    sum.map(|s| {
-        let v = (s * scale) as f32;
-        if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) }
-    })
+    crate::wide::unit_scaled(sum, 1.0 / total)
 }
 
 #[cfg(test)]

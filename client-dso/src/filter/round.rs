@@ -23,6 +23,14 @@ pub(crate) fn ceil(x: f64) -> f64 {
     if r < x { r + 1.0 } else { r }
 }
 
+/// A whole number `w` with `|w| < EXACT_BELOW` as an integer: the low bits
+/// of `w + ROUND`, whose unit there is 1 (where `as i64` also tests for NaN
+/// and saturates).
+#[inline(always)]
+pub(crate) fn small_whole(w: f64) -> i64 {
+    ((w + ROUND).to_bits() as i64).wrapping_sub(ROUND.to_bits() as i64)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -34,6 +42,8 @@ mod tests {
             for v in [x, small, small.trunc(), small.trunc() + 0.5, -small.trunc() - 0.5] {
                 prop_assert_eq!(floor(v), v.floor(), "floor {}", v);
                 prop_assert_eq!(ceil(v), v.ceil(), "ceil {}", v);
+                prop_assert_eq!(small_whole(floor(v)), v.floor() as i64, "whole {}", v);
+                prop_assert_eq!(small_whole(ceil(v)), v.ceil() as i64, "whole {}", v);
             }
         }
     }
@@ -51,6 +61,7 @@ mod tests {
         ] {
             assert_eq!(floor(v), v.floor(), "floor {v}");
             assert_eq!(ceil(v), v.ceil(), "ceil {v}");
+            assert_eq!(small_whole(floor(v)), v.floor() as i64, "whole {v}");
         }
     }
 }
