@@ -184,6 +184,19 @@ fn axes(fp: &Footprint, layout: &Pyramid) -> ([f64; 2], [f64; 2], [f64; 2]) {
     let c = texels(layout, fp.level, fp.center);
     let mut a = texels(layout, fp.level, fp.major);
     let mut b = texels(layout, fp.level, fp.minor);
+    // Nearly always `a` is longer than `MIN_WIDTH` and `b` reaches further
+    // across it, each by a margin far above rounding (twice, in squares):
+    // then neither changes, which squares tell without the root and the
+    // division below (they were the longest wait of a box lookup).
+    let (squared_a, across) = (a[0] * a[0] + a[1] * a[1], cross(a, b));
+    let clear = 2.0 * MIN_WIDTH * MIN_WIDTH;
+    if squared_a <= f64::MAX
+        && squared_a >= clear
+        && across * across <= f64::MAX
+        && across * across >= clear * squared_a
+    {
+        return (c, a, b);
+    }
     let mut length_a = length(a);
     if length_a < MIN_WIDTH {
         // (Whose length is exactly `MIN_WIDTH`, a power of two.)
