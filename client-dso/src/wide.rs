@@ -109,6 +109,15 @@ pub(crate) fn unit_scaled(sum: [f64; 4], scale: f64) -> [f32; 4] {
         let v = avx._mm256_min_pd(v, avx._mm256_set1_pd(1.0));
         return pulp::cast(avx._mm256_cvtpd_ps(v));
     }
+    unit_scaled_each(sum, scale)
+}
+
+/// [`unit_scaled`] channel by channel: its reference, and the way for a sum
+/// just stored channel by channel (a vector load of it would wait for the
+/// stores to leave for the cache, where each channel's load is served from
+/// its own store).
+#[inline(always)]
+pub(crate) fn unit_scaled_each(sum: [f64; 4], scale: f64) -> [f32; 4] {
     let v = |k: usize| crate::colour::bound((sum[k] * scale) as f32, 1.0);
     [v(0), v(1), v(2), v(3)]
 }

@@ -447,6 +447,8 @@ impl Whole {
                 if missing {
                     return None;
                 }
+                // (Stored by the parts' function channel by channel.)
+                return Some(mean_by(sum, self.area, crate::wide::unit_scaled_each));
             }
         }
         // The sum has the winding's sign, as the area does.
@@ -712,10 +714,16 @@ pub(super) fn by_slices<S: TileSource + ?Sized>(
 /// [`crate::wide::vectorized`].
 #[inline(always)]
 fn mean(sum: [f64; 4], total: f64) -> [f32; 4] {
+    mean_by(sum, total, crate::wide::unit_scaled)
+}
+
+/// [`mean`], scaling and bounding the sum by `scaled`.
+#[inline(always)]
+fn mean_by(sum: [f64; 4], total: f64, scaled: fn([f64; 4], f64) -> [f32; 4]) -> [f32; 4] {
     if !total.is_finite() || total == 0.0 {
         return [0.0; 4];
     }
-    crate::wide::unit_scaled(sum, 1.0 / total)
+    scaled(sum, 1.0 / total)
 }
 
 #[cfg(test)]
