@@ -4,10 +4,11 @@
 //! of the SSE2 every x86-64 has, which the library is built for. The code
 //! is the same Rust, so the values are the same bit for bit (no fused
 //! multiply-add is formed: Rust never contracts `a * b + c`); the tests
-//! check both builds against each lookup alone. One routine,
-//! [`opaque_rgba`], is written in AVX2 instructions (pulp's safe wrappers)
-//! where the compiler's version of its loop was poor; the loop is its
-//! fallback and a property test holds the two together.
+//! check both builds against each lookup alone. Some routines
+//! ([`opaque_rgba`], [`unit_scaled`], and those that take an [`Isa`]) are
+//! written in AVX2 instructions (pulp's safe wrappers) where the compiler's
+//! version of their loops was poor; each loop is its routine's fallback and
+//! a property test holds the two together.
 
 use std::sync::LazyLock;
 
