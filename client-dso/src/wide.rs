@@ -97,11 +97,14 @@ pub(crate) fn opaque_rgba(c: &[[f32; 8]; 3], out: &mut [[f32; 4]; 8]) {
 /// before the conversion, which then rounds into [0, 1]: the same values;
 /// the compiler's version of the loop split the channels in two halves,
 /// and the sums before it with them). Inside [`vectorized`]; the loop is
-/// the reference.
+/// the reference, and what [`Isa::PLAIN`] runs: the way for a sum just
+/// stored channel by channel (a vector load of it would wait for the
+/// stores to leave for the cache, where each channel's load is served from
+/// its own store).
 #[inline(always)]
-pub(crate) fn unit_scaled(sum: [f64; 4], scale: f64) -> [f32; 4] {
+pub(crate) fn unit_scaled(isa: Isa, sum: [f64; 4], scale: f64) -> [f32; 4] {
     #[cfg(target_arch = "x86_64")]
-    if let Some(simd) = v3() {
+    if let Some(simd) = isa.0 {
         let avx = simd.avx;
         let v = avx._mm256_mul_pd(pulp::cast(sum), avx._mm256_set1_pd(scale));
         // `x > 0 ? x : 0`, then `x < 1 ? x : 1`: the instructions' rule
@@ -110,15 +113,6 @@ pub(crate) fn unit_scaled(sum: [f64; 4], scale: f64) -> [f32; 4] {
         let v = avx._mm256_min_pd(v, avx._mm256_set1_pd(1.0));
         return pulp::cast(avx._mm256_cvtpd_ps(v));
     }
-    unit_scaled_each(sum, scale)
-}
-
-/// [`unit_scaled`] channel by channel: its reference, and the way for a sum
-/// just stored channel by channel (a vector load of it would wait for the
-/// stores to leave for the cache, where each channel's load is served from
-/// its own store).
-#[inline(always)]
-pub(crate) fn unit_scaled_each(sum: [f64; 4], scale: f64) -> [f32; 4] {
     let v = |k: usize| crate::colour::bound((sum[k] * scale) as f32, 1.0);
     [v(0), v(1), v(2), v(3)]
 }
@@ -129,6 +123,12 @@ pub(crate) fn unit_scaled_each(sum: [f64; 4], scale: f64) -> [f32; 4] {
 pub(crate) struct Isa(#[cfg(target_arch = "x86_64")] Option<pulp::x86::V3>);
 
 impl Isa {
+    /// The build's own instructions (the routines' loops), wherever it runs.
+    pub(crate) const PLAIN: Isa = Isa(
+        #[cfg(target_arch = "x86_64")]
+        None,
+    );
+
     /// Whether these are the AVX2 instructions. (A loop under `if
     /// isa.is_wide()` is compiled knowing which they are: it asks no more.)
     #[inline(always)]
@@ -1108,7 +1108,7 @@ mod tests {
             }
             let want = sum.map(|s| crate::colour::bound((s * scale) as f32, 1.0));
             BASELINE.set(baseline);
-            let got = vectorized(|| unit_scaled(sum, scale));
+            let got = vectorized(|| unit_scaled(isa(), sum, scale));
             BASELINE.set(false);
             prop_assert_eq!(got.map(f32::to_bits), want.map(f32::to_bits));
         }

@@ -340,10 +340,11 @@ fn run_in<const KIND: u8>(
         Step::Elsewhere => Some(done),
     };
     if KIND == BOX {
+        let isa = crate::wide::isa();
         let lanes = lanes.boxes[from..].iter().zip(&lanes.common[from..]);
         for (done, ((fp, &common), out)) in lanes.zip(out.iter_mut()).enumerate() {
             let fp = common.then_some(fp);
-            let step = box_filter(hot, planned, texture, settings, fp);
+            let step = box_filter(hot, planned, texture, settings, fp, isa);
             if let Some(done) = record(done, step, out) {
                 return (done, nonfinite);
             }
@@ -1176,6 +1177,7 @@ fn box_filter(
     texture: &Texture,
     settings: &Settings,
     fp: Option<&Footprint>,
+    isa: crate::wide::Isa,
 ) -> Step {
     let layout = &texture.pyramid;
     let Some(quad) = fp.and_then(|fp| area::InTile::new(fp, layout)) else {
@@ -1189,7 +1191,7 @@ fn box_filter(
     }) else {
         return Step::Elsewhere;
     };
-    Step::Value(finish(quad.mean(table, (t.ox, t.oy)), settings.output))
+    Step::Value(finish(quad.mean(table, (t.ox, t.oy), isa), settings.output))
 }
 
 /// A box lookup, its quad at its level, from the tile `at` it is planned
@@ -1204,7 +1206,10 @@ pub(super) fn box_in(
 ) -> Step {
     crate::wide::vectorized(
         #[inline(always)]
-        || Step::Value(finish(quad.mean(table, (at.ox, at.oy)), settings.output)),
+        || {
+            let mean = quad.mean(table, (at.ox, at.oy), crate::wide::isa());
+            Step::Value(finish(mean, settings.output))
+        },
     )
 }
 

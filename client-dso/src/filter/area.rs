@@ -22,6 +22,7 @@ use crate::colour::decode;
 use crate::footprint::{Footprint, cross, length};
 use crate::pyramid::Pyramid;
 use crate::source::{self, Plan, Planner, TileSource, Window};
+use crate::wide::Isa;
 use vtex_proto::tiling::{Layout, TexelRect, WrapMode};
 
 /// Width below which a quad counts as degenerate (a segment or a point) and
@@ -343,9 +344,9 @@ impl InTile {
     /// tile's first pixel at level texel `origin` (shifted as
     /// [`Plan::One`] shifts it), when the quad was planned onto that tile.
     #[inline(always)]
-    pub(crate) fn mean(&self, table: &RowIntegrals, origin: (i64, i64)) -> [f32; 4] {
+    pub(crate) fn mean(&self, table: &RowIntegrals, origin: (i64, i64), isa: Isa) -> [f32; 4] {
         let sum = sum_in(table, origin, Extent::WHOLE, &self.shape.corners);
-        mean(sum, self.shape.area)
+        mean(sum, self.shape.area, isa)
     }
 }
 
@@ -448,11 +449,11 @@ impl Whole {
                     return None;
                 }
                 // (Stored by the parts' function channel by channel.)
-                return Some(mean_by(sum, self.area, crate::wide::unit_scaled_each));
+                return Some(mean(sum, self.area, Isa::PLAIN));
             }
         }
         // The sum has the winding's sign, as the area does.
-        Some(mean(sum, self.area))
+        Some(mean(sum, self.area, crate::wide::isa()))
     }
 }
 
@@ -705,25 +706,19 @@ pub(super) fn by_slices<S: TileSource + ?Sized>(
     }
     crate::wide::vectorized(
         #[inline(always)]
-        || mean(sum, total),
+        || mean(sum, total, crate::wide::isa()),
     )
 }
 
 /// `sum / total`, bounded to [0, 1] (NaN, from an overflowing share, and
-/// −0 as +0): 0 for a total that is not finite or is zero. Inside
-/// [`crate::wide::vectorized`].
+/// −0 as +0): 0 for a total that is not finite or is zero, with the
+/// instructions of `isa` (see [`crate::wide::unit_scaled`]).
 #[inline(always)]
-fn mean(sum: [f64; 4], total: f64) -> [f32; 4] {
-    mean_by(sum, total, crate::wide::unit_scaled)
-}
-
-/// [`mean`], scaling and bounding the sum by `scaled`.
-#[inline(always)]
-fn mean_by(sum: [f64; 4], total: f64, scaled: fn([f64; 4], f64) -> [f32; 4]) -> [f32; 4] {
+fn mean(sum: [f64; 4], total: f64, isa: Isa) -> [f32; 4] {
     if !total.is_finite() || total == 0.0 {
         return [0.0; 4];
     }
-    scaled(sum, 1.0 / total)
+    crate::wide::unit_scaled(isa, sum, 1.0 / total)
 }
 
 #[cfg(test)]
