@@ -31,7 +31,7 @@
 //! saves a steep edge's step reading and decoding the texel, the column
 //! tables a steep edge's steps through its whole rows.
 
-use super::round::floor;
+use super::round::{floor, small_whole};
 use crate::colour::decode;
 
 /// The pixels of a tile a row walk reads, per axis the first and the last
@@ -660,12 +660,11 @@ fn cell(x: f64, start: f64, first: f64, last: f64) -> (usize, f64) {
     (whole_index(start + whole), whole)
 }
 
-/// A whole number in `[0, 2^52)` as an index: the low bits of itself plus
-/// 2^52 (less than a saturating conversion costs).
+/// A whole number in `[0, EXACT_BELOW)` as an index, by [`small_whole`]
+/// (less than a saturating conversion costs).
 #[inline(always)]
 fn whole_index(whole: f64) -> usize {
-    const TWO_52: f64 = (1u64 << 52) as f64;
-    (whole + TWO_52).to_bits().wrapping_sub(TWO_52.to_bits()) as usize
+    small_whole(whole) as usize
 }
 
 /// `x` in `[0, hi]` (`hi ≥ 0`), NaN as 0: comparisons, where `clamp` also
