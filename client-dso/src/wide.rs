@@ -117,6 +117,151 @@ pub(crate) fn unit_scaled(isa: Isa, sum: [f64; 4], scale: f64) -> [f32; 4] {
     [v(0), v(1), v(2), v(3)]
 }
 
+/// A tile's running sums (see [`RowIntegrals`]) at the corners of four
+/// rectangles aligned with its texels, as [`RowIntegrals::rectangles`]
+/// combines them: lane `k` from `(x[0][k], y[0][k])` to `(x[1][k],
+/// y[1][k])` (the tile's pixel coordinates), its sign `sign[k]`. `table`
+/// holds `stride` corners a row, `stride = side + 1`. With AVX2, the
+/// corners' cells and indices for the four lanes at once and each corner's
+/// four values read as vectors; `None` without it, where the caller's loop
+/// is the reference. The same operations in the same order as that loop
+/// (and, as it does, a texel whose corners leave the table reads zeros).
+///
+/// [`RowIntegrals`]: crate::filter::integral::RowIntegrals
+/// [`RowIntegrals::rectangles`]: crate::filter::integral::RowIntegrals::rectangles
+#[inline(always)]
+pub(crate) fn rectangle_sums(
+    isa: Isa,
+    table: &[[f64; 4]],
+    (side, stride): (f64, usize),
+    x: &[[f64; 4]; 2],
+    y: &[[f64; 4]; 2],
+    sign: &[f64; 4],
+) -> Option<[[f64; 4]; 4]> {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(simd) = isa.0 {
+        return Some(rectangle_sums_avx2(simd, table, (side, stride), x, y, sign));
+    }
+    let _ = (isa, table, side, stride, x, y, sign);
+    None
+}
+
+/// [`rectangle_sums`] with AVX2. (Its helpers are functions: closures
+/// called more than once were left out of line, without AVX.)
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn rectangle_sums_avx2(
+    simd: pulp::x86::V3,
+    table: &[[f64; 4]],
+    (side, stride): (f64, usize),
+    x: &[[f64; 4]; 2],
+    y: &[[f64; 4]; 2],
+    sign: &[f64; 4],
+) -> [[f64; 4]; 4] {
+    use std::arch::x86_64::__m256d;
+    let avx = simd.avx;
+    let last = side - 1.0;
+    let ((column0, across0), (column1, across1)) =
+        (cell(simd, &x[0], last), cell(simd, &x[1], last));
+    let ((row0, down0), (row1, down1)) = (cell(simd, &y[0], last), cell(simd, &y[1], last));
+    let corners = [
+        corner_index(simd, column0, row0, stride),
+        corner_index(simd, column1, row0, stride),
+        corner_index(simd, column1, row1, stride),
+        corner_index(simd, column0, row1, stride),
+    ];
+    let mut sums = [[0.0f64; 4]; 4];
+    for (k, sum) in sums.iter_mut().enumerate() {
+        let s00 = running_sum(simd, table, stride, corners[0][k], across0[k], down0[k]);
+        let s10 = running_sum(simd, table, stride, corners[1][k], across1[k], down0[k]);
+        let s11 = running_sum(simd, table, stride, corners[2][k], across1[k], down1[k]);
+        let s01 = running_sum(simd, table, stride, corners[3][k], across0[k], down1[k]);
+        let both: __m256d =
+            avx._mm256_add_pd(avx._mm256_sub_pd(s00, s10), avx._mm256_sub_pd(s11, s01));
+        *sum = pulp::cast(avx._mm256_mul_pd(avx._mm256_set1_pd(sign[k]), both));
+    }
+    sums
+}
+
+/// `RowIntegrals::cell` of four coordinates: the texel holding each inside
+/// the tile (whose last is `last`), and the coordinate across it. (`within`'s
+/// comparisons are the instructions' rule for their second operand; `floor`
+/// is exact there.)
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn cell(simd: pulp::x86::V3, v: &[f64; 4], last: f64) -> (std::arch::x86_64::__m256d, [f64; 4]) {
+    let avx = simd.avx;
+    let v = pulp::cast(*v);
+    let bounded = avx._mm256_min_pd(
+        avx._mm256_max_pd(v, avx._mm256_setzero_pd()),
+        avx._mm256_set1_pd(last),
+    );
+    let whole = avx._mm256_floor_pd(bounded);
+    (whole, pulp::cast(avx._mm256_sub_pd(v, whole)))
+}
+
+/// The index `row · stride + column` of four texel corners (whole numbers
+/// below 2^52, as the low bits of themselves plus 2^52).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn corner_index(
+    simd: pulp::x86::V3,
+    column: std::arch::x86_64::__m256d,
+    row: std::arch::x86_64::__m256d,
+    stride: usize,
+) -> [u64; 4] {
+    let avx = simd.avx;
+    let two_52 = avx._mm256_set1_pd(TWO_52);
+    let at = avx._mm256_add_pd(
+        avx._mm256_mul_pd(row, avx._mm256_set1_pd(stride as f64)),
+        column,
+    );
+    let bits = avx._mm256_castpd_si256(avx._mm256_add_pd(at, two_52));
+    pulp::cast(
+        simd.avx2
+            ._mm256_sub_epi64(bits, avx._mm256_castpd_si256(two_52)),
+    )
+}
+
+/// `RowIntegrals::running_sum_in` at the texel whose first corner is at
+/// `at`: its four corners, bilinear within it.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn running_sum(
+    simd: pulp::x86::V3,
+    table: &[[f64; 4]],
+    stride: usize,
+    at: u64,
+    across: f64,
+    down: f64,
+) -> std::arch::x86_64::__m256d {
+    // The texel's corners in its row of corners and the next (one test of
+    // the bounds for all four).
+    let Some(corners) = table.get(at as usize..at as usize + stride + 2) else {
+        return simd.avx._mm256_setzero_pd();
+    };
+    let load = |k: usize| pulp::cast(corners[k]);
+    let upper = along(simd, load(0), load(1), across);
+    let lower = along(simd, load(stride), load(stride + 1), across);
+    along(simd, upper, lower, down)
+}
+
+/// `f0 + t · (f1 − f0)`, the four channels at once.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn along(
+    simd: pulp::x86::V3,
+    f0: std::arch::x86_64::__m256d,
+    f1: std::arch::x86_64::__m256d,
+    t: f64,
+) -> std::arch::x86_64::__m256d {
+    let avx = simd.avx;
+    avx._mm256_add_pd(
+        f0,
+        avx._mm256_mul_pd(avx._mm256_set1_pd(t), avx._mm256_sub_pd(f1, f0)),
+    )
+}
+
 /// The instructions [`vectorized`] runs with, asked once for many lanes
 /// (asked per lane, it costs five instructions each).
 #[derive(Clone, Copy)]

@@ -340,13 +340,27 @@ fn run_in<const KIND: u8>(
         Step::Elsewhere => Some(done),
     };
     if KIND == BOX {
+        // Blocks side by side where they can be; else their lookups one by
+        // one, until one's texels lie elsewhere.
         let isa = crate::wide::isa();
-        let lanes = lanes.boxes[from..].iter().zip(&lanes.common[from..]);
-        for (done, ((fp, &common), out)) in lanes.zip(out.iter_mut()).enumerate() {
-            let fp = common.then_some(fp);
-            let step = box_filter(hot, planned, texture, settings, fp, isa);
-            if let Some(done) = record(done, step, out) {
-                return (done, nonfinite);
+        let (boxes, common) = (&lanes.boxes[from..], &lanes.common[from..]);
+        let blocks = (boxes.chunks(BOX_BLOCK).zip(common.chunks(BOX_BLOCK)))
+            .zip(out.chunks_mut(BOX_BLOCK))
+            .enumerate();
+        for (b, ((fps, common), out)) in blocks {
+            if let (Ok(fps), Ok(o)) = (<&[_; BOX_BLOCK]>::try_from(fps), out.try_into())
+                && common.iter().all(|&c| c)
+                && box_block(hot, planned, texture, settings, fps, isa, o)
+            {
+                continue;
+            }
+            let lookups = fps.iter().zip(common).zip(out.iter_mut()).enumerate();
+            for (j, ((fp, &common), out)) in lookups {
+                let fp = common.then_some(fp);
+                let step = box_filter(hot, planned, texture, settings, fp, isa);
+                if let Some(done) = record(b * BOX_BLOCK + j, step, out) {
+                    return (done, nonfinite);
+                }
             }
         }
         return (quads.len(), nonfinite);
@@ -1180,18 +1194,101 @@ fn box_filter(
     isa: crate::wide::Isa,
 ) -> Step {
     let layout = &texture.pyramid;
-    let Some(quad) = fp.and_then(|fp| area::InTile::new(fp, layout)) else {
-        return Step::Elsewhere;
+    let value = fp
+        .and_then(|fp| area::InTile::new(fp, layout))
+        .and_then(|quad| box_from_hot(hot, planned, settings, &quad, isa));
+    match value {
+        Some(value) => Step::Value(value),
+        None => Step::Elsewhere,
+    }
+}
+
+/// [`box_filter`] of [`BOX_BLOCK`] common footprints, their quads made side
+/// by side ([`area::InTile::four`]); whether it wrote `out` (not when one's
+/// quad is not made so, or its texels are not in a hot tile: then what it
+/// may have written of `out` is to be written again).
+#[inline(always)]
+fn box_block(
+    hot: &Held<'_>,
+    planned: &Planned<'_>,
+    texture: &Texture,
+    settings: &Settings,
+    fps: &[Footprint; BOX_BLOCK],
+    isa: crate::wide::Isa,
+    out: &mut [[f32; 4]; BOX_BLOCK],
+) -> bool {
+    let Some(quads) = area::InTile::four(fps, &texture.pyramid) else {
+        return false;
     };
-    let (level, rect) = quad.reads();
-    let Some((t, table)) = (0..2).find_map(|k| {
+    // The four summed side by side where they are planned onto one tile
+    // (and are rectangles aligned with its texels); else one by one.
+    let lanes = [quads.lane(0), quads.lane(1), quads.lane(2), quads.lane(3)];
+    let onto = |k: usize| {
+        let (level, rect) = lanes[k].reads();
+        planned_onto(hot, planned, level, rect)
+    };
+    if let (Some(first), Some(b), Some(c), Some(d)) = (onto(0), onto(1), onto(2), onto(3))
+        && (first.0 == b.0) & (first.0 == c.0) & (first.0 == d.0)
+    {
+        let (_, t, table) = first;
+        let origin = (t.ox, t.oy);
+        match quads.means(table, origin, isa) {
+            Some(means) => {
+                for (out, mean) in out.iter_mut().zip(means) {
+                    *out = finish(mean, settings.output);
+                }
+            }
+            // (A loop, not a closure: one was left out of line, without AVX.)
+            None => {
+                for (out, quad) in out.iter_mut().zip(&lanes) {
+                    *out = finish(quad.mean(table, origin, isa), settings.output);
+                }
+            }
+        }
+        return true;
+    }
+    for (quad, out) in lanes.iter().zip(out) {
+        match box_from_hot(hot, planned, settings, quad, isa) {
+            Some(value) => *out = value,
+            None => return false,
+        }
+    }
+    true
+}
+
+/// The hot tile (its slot of the level's two, itself, and its row
+/// integrals) that a box lookup reading `rect` of `level` is planned onto,
+/// if one is.
+#[inline(always)]
+fn planned_onto<'h, 'a>(
+    hot: &'h Held<'a>,
+    planned: &Planned<'a>,
+    level: u32,
+    rect: TexelRect,
+) -> Option<(usize, &'h HotTexels<'a>, &'a RowIntegrals)> {
+    (0..2).find_map(|k| {
         let t = held(hot, level, k)?;
         let (bounds, table) = planned[(slot(level) + k) % SLOTS]?;
-        bounds.holds(rect).then_some((t, table))
-    }) else {
-        return Step::Elsewhere;
-    };
-    Step::Value(finish(quad.mean(table, (t.ox, t.oy), isa), settings.output))
+        bounds.holds(rect).then_some((k, t, table))
+    })
+}
+
+/// Box lookups [`box_block`] takes at once.
+const BOX_BLOCK: usize = 4;
+
+/// A box lookup's quad at its level, from the hot tile of that level it is
+/// planned onto; `None` when it is planned onto none.
+#[inline(always)]
+fn box_from_hot(
+    hot: &Held<'_>,
+    planned: &Planned<'_>,
+    settings: &Settings,
+    quad: &area::InTile,
+    isa: crate::wide::Isa,
+) -> Option<[f32; 4]> {
+    let (level, rect) = quad.reads();
+    let (_, t, table) = planned_onto(hot, planned, level, rect)?;
+    Some(finish(quad.mean(table, (t.ox, t.oy), isa), settings.output))
 }
 
 /// A box lookup, its quad at its level, from the tile `at` it is planned

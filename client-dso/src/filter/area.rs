@@ -15,7 +15,7 @@
 //! summed with those weights, which costs per texel covered.
 
 use super::coverage::Grid;
-use super::integral::{Extent, RowIntegrals};
+use super::integral::{Extent, RowIntegrals, channels};
 use super::round::{EXACT_BELOW, ceil, floor, small_whole};
 use super::{Scratch, texels};
 use crate::colour::decode;
@@ -280,36 +280,48 @@ impl Shape {
     #[inline(always)]
     fn new(fp: &Footprint, layout: &Pyramid) -> Option<Shape> {
         let (c, a, b) = axes(fp, layout);
-        let corners =
-            [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)].map(|(s, r): (f64, f64)| {
-                [
-                    c[0] + 0.5 * (s * a[0] + r * b[0]),
-                    c[1] + 0.5 * (s * a[1] + r * b[1]),
-                ]
-            });
+        let corners = CORNER_SIGNS.map(|(s, r)| {
+            [
+                c[0] + 0.5 * (s * a[0] + r * b[0]),
+                c[1] + 0.5 * (s * a[1] + r * b[1]),
+            ]
+        });
         let (min_x, max_x) = min_max(corners.iter().map(|p| p[0]));
         let (min_y, max_y) = min_max(corners.iter().map(|p| p[1]));
-        // Also false for NaN.
-        let small = |lo: f64, hi: f64| {
-            lo > -EXACT_BELOW && hi < EXACT_BELOW && hi - lo < MAX_WHOLE_SPAN as f64
-        };
-        if !(small(min_x, max_x) && small(min_y, max_y)) {
+        if !(fits_whole(min_x, max_x) && fits_whole(min_y, max_y)) {
             return None;
         }
-        // Inside ±EXACT_BELOW: whole numbers there convert exactly.
-        let x0 = small_whole(floor(min_x));
-        let y0 = small_whole(floor(min_y));
-        let rect = TexelRect {
-            x0,
-            y0,
-            x1: small_whole(ceil(max_x)).max(x0 + 1),
-            y1: small_whole(ceil(max_y)).max(y0 + 1),
-        };
         Some(Shape {
             corners,
             area: cross(a, b),
-            rect,
+            rect: bounding_texels([min_x, max_x], [min_y, max_y]),
         })
+    }
+}
+
+/// The quad's corners from its centre `c` and axes `a`, `b`: `c + (s·a +
+/// r·b) / 2` for these `(s, r)`, counter-clockwise where `cross(a, b) > 0`.
+const CORNER_SIGNS: [(f64, f64); 4] = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)];
+
+/// Whether a quad's extent `[lo, hi]` along an axis is small enough for the
+/// row integrals (also false for NaN).
+#[inline(always)]
+fn fits_whole(lo: f64, hi: f64) -> bool {
+    (lo > -EXACT_BELOW) & (hi < EXACT_BELOW) & (hi - lo < MAX_WHOLE_SPAN as f64)
+}
+
+/// The texels covering `[min_x, max_x] × [min_y, max_y]`, at least one,
+/// for bounds that [`fits_whole`]: inside ±EXACT_BELOW, where whole numbers
+/// convert exactly.
+#[inline(always)]
+fn bounding_texels([min_x, max_x]: [f64; 2], [min_y, max_y]: [f64; 2]) -> TexelRect {
+    let x0 = small_whole(floor(min_x));
+    let y0 = small_whole(floor(min_y));
+    TexelRect {
+        x0,
+        y0,
+        x1: small_whole(ceil(max_x)).max(x0 + 1),
+        y1: small_whole(ceil(max_y)).max(y0 + 1),
     }
 }
 
@@ -333,6 +345,84 @@ impl InTile {
         })
     }
 
+    /// [`InTile::new`] of four footprints side by side, each stage a loop
+    /// over the four (which the compiler makes vector instructions): the
+    /// same operations in the same order, so the same values. `None` unless
+    /// the four read one level, none needs its axes widened to
+    /// [`MIN_WIDTH`] and each fits the row integrals: those go one by one.
+    #[inline(always)]
+    pub(crate) fn four(fps: &[Footprint; 4], layout: &Pyramid) -> Option<FourInTile> {
+        let first = &fps[0];
+        // (`&`, not `&&`, here and below: one test of all the lanes, not a
+        // branch per lane, which would keep them apart.)
+        let one_level = fps.iter().fold(true, |all, fp| {
+            all & (fp.level == first.level) & (fp.probes == first.probes)
+        });
+        if !one_level {
+            return None;
+        }
+        let level = own_level(first, layout).level;
+        // `texels`, lane by lane: the level's scale times each axis.
+        let scale = layout.scale(level);
+        let lanes = |v: fn(&Footprint) -> [f64; 2], axis: usize| -> [f64; 4] {
+            channels(|k| v(&fps[k])[axis] * scale[axis])
+        };
+        let (cx, cy) = (lanes(|fp| fp.center, 0), lanes(|fp| fp.center, 1));
+        let (ax, ay) = (lanes(|fp| fp.major, 0), lanes(|fp| fp.major, 1));
+        let (bx, by) = (lanes(|fp| fp.minor, 0), lanes(|fp| fp.minor, 1));
+        // `axes`' test of axes that need no widening, and `cross(a, b)`.
+        let clear = 2.0 * MIN_WIDTH * MIN_WIDTH;
+        let squared_a = channels(|k| ax[k] * ax[k] + ay[k] * ay[k]);
+        let area = channels(|k| ax[k] * by[k] - ay[k] * bx[k]);
+        let mut unwidened = true;
+        for k in 0..4 {
+            let (squared_a, across) = (squared_a[k], area[k]);
+            unwidened &= (squared_a <= f64::MAX)
+                & (squared_a >= clear)
+                & (across * across <= f64::MAX)
+                & (across * across >= clear * squared_a);
+        }
+        if !unwidened {
+            return None;
+        }
+        // `Shape::new`'s corners and their bounds.
+        let corner = |(s, r): (f64, f64), c: &[f64; 4], a: &[f64; 4], b: &[f64; 4]| -> [f64; 4] {
+            channels(|k| c[k] + 0.5 * (s * a[k] + r * b[k]))
+        };
+        let [s0, s1, s2, s3] = CORNER_SIGNS;
+        let corners = |c, a, b| {
+            [
+                corner(s0, c, a, b),
+                corner(s1, c, a, b),
+                corner(s2, c, a, b),
+                corner(s3, c, a, b),
+            ]
+        };
+        let (xs, ys) = (corners(&cx, &ax, &bx), corners(&cy, &ay, &by));
+        let bounds = |v: &[[f64; 4]; 4]| -> ([f64; 4], [f64; 4]) {
+            let (mut lo, mut hi) = ([f64::INFINITY; 4], [f64::NEG_INFINITY; 4]);
+            for corner in v {
+                for k in 0..4 {
+                    (lo[k], hi[k]) = (lo[k].min(corner[k]), hi[k].max(corner[k]));
+                }
+            }
+            (lo, hi)
+        };
+        let ((min_x, max_x), (min_y, max_y)) = (bounds(&xs), bounds(&ys));
+        let mut small = true;
+        for k in 0..4 {
+            small &= fits_whole(min_x[k], max_x[k]) & fits_whole(min_y[k], max_y[k]);
+        }
+        small.then_some(FourInTile {
+            level,
+            xs,
+            ys,
+            area,
+            x: [min_x, max_x],
+            y: [min_y, max_y],
+        })
+    }
+
     /// The level and the texels the quad covers (the rectangle a plan is
     /// made for).
     #[inline(always)]
@@ -347,6 +437,61 @@ impl InTile {
     pub(crate) fn mean(&self, table: &RowIntegrals, origin: (i64, i64), isa: Isa) -> [f32; 4] {
         let sum = sum_in(table, origin, Extent::WHOLE, &self.shape.corners);
         mean(sum, self.shape.area, isa)
+    }
+}
+
+/// Four box lookups' [`InTile`]s as [`InTile::four`] makes them, lane by
+/// lane (each lane's quad is taken apart from them, not copied whole).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct FourInTile {
+    level: u32,
+    /// The corners' coordinates, corner by corner, lane by lane.
+    xs: [[f64; 4]; 4],
+    ys: [[f64; 4]; 4],
+    area: [f64; 4],
+    /// The corners' bounds along each axis, lowest then highest.
+    x: [[f64; 4]; 2],
+    y: [[f64; 4]; 2],
+}
+
+impl FourInTile {
+    /// [`InTile::mean`] of each lane, all four planned onto the tile whose
+    /// first pixel is at level texel `origin`, when each is a rectangle
+    /// aligned with the texels (`None` otherwise: then they go one by one).
+    #[inline(always)]
+    pub(crate) fn means(
+        &self,
+        table: &RowIntegrals,
+        origin: (i64, i64),
+        isa: Isa,
+    ) -> Option<[[f32; 4]; 4]> {
+        // `sum_in`'s corners relative to the tile.
+        let (ox, oy) = (origin.0 as f64, origin.1 as f64);
+        let local = |v: &[[f64; 4]; 4], o: f64| {
+            let shift = |c: &[f64; 4]| channels(|k| c[k] - o);
+            [shift(&v[0]), shift(&v[1]), shift(&v[2]), shift(&v[3])]
+        };
+        let sums = table.rectangles(isa, &local(&self.xs, ox), &local(&self.ys, oy))?;
+        let mut means = [[0.0f32; 4]; 4];
+        for (k, out) in means.iter_mut().enumerate() {
+            *out = mean(sums[k], self.area[k], isa);
+        }
+        Some(means)
+    }
+
+    /// Lane `k`'s quad (`k < 4`).
+    #[inline(always)]
+    pub(crate) fn lane(&self, k: usize) -> InTile {
+        let corner = |j: usize| [self.xs[j][k], self.ys[j][k]];
+        let (x, y) = ([self.x[0][k], self.x[1][k]], [self.y[0][k], self.y[1][k]]);
+        InTile {
+            level: self.level,
+            shape: Shape {
+                corners: [corner(0), corner(1), corner(2), corner(3)],
+                area: self.area[k],
+                rect: bounding_texels(x, y),
+            },
+        }
     }
 }
 
@@ -725,7 +870,7 @@ fn mean(sum: [f64; 4], total: f64, isa: Isa) -> [f32; 4] {
 mod tests {
     use super::*;
     use crate::filter::tests::{WRAPS, level0, parallelogram, quads_within, world};
-    use crate::footprint;
+    use crate::footprint::{self, Quad};
     use crate::source::tests::{Synthetic, hashed_texel};
     use proptest::prelude::*;
 
@@ -780,6 +925,82 @@ mod tests {
                 prop_assert!((got[k] - want[k]).abs() < 2e-5, "{got:?} vs {want:?} ({fp:?})");
             }
         }
+    }
+
+    /// `InTile::four`'s quads, bit for bit, as `InTile::new` makes them one
+    /// by one.
+    fn same_quads(four: &FourInTile, fps: &[Footprint; 4], layout: &Pyramid) -> Result<(), String> {
+        for (k, fp) in fps.iter().enumerate() {
+            let got = &four.lane(k);
+            let want = InTile::new(fp, layout).ok_or("made four, not one")?;
+            let bits = |q: &InTile| {
+                let s = q.shape;
+                (
+                    q.level,
+                    s.corners.map(|p| p.map(f64::to_bits)),
+                    s.area.to_bits(),
+                    s.rect,
+                )
+            };
+            if bits(got) != bits(&want) {
+                return Err(format!("{got:?} against {want:?}"));
+            }
+        }
+        Ok(())
+    }
+
+    proptest! {
+        /// Four footprints' quads made side by side are those made one by
+        /// one, wherever they are made so: nearby quads of one size and
+        /// turn (one level), with any lane's axes shrunk or grown (none then,
+        /// or another level) or made non-finite.
+        #[test]
+        fn four_quads_are_each_alone(
+            quad in quads_within(-4.0..-1.0, 0.0..3.0),
+            offsets in prop::array::uniform4((-0.01f64..0.01, -0.01f64..0.01)),
+            odd in prop::option::of((0usize..4, prop_oneof![Just(1e-9), Just(0.5), Just(2.0), Just(f64::NAN), Just(f64::INFINITY)])),
+            wu in 0usize..3,
+        ) {
+            let layout = world([WRAPS[wu], WrapMode::Clamp]);
+            let pyramid = Pyramid::new(layout);
+            let lanes: [Quad; 4] = std::array::from_fn(|k| {
+                let (du, dv) = offsets[k];
+                let mut q = quad.map(|p| [p[0] + du, p[1] + dv]);
+                if let Some((lane, scale)) = odd && lane == k {
+                    q = q.map(|p| [q[0][0] + (p[0] - q[0][0]) * scale, q[0][1] + (p[1] - q[0][1]) * scale]);
+                }
+                q
+            });
+            let fp = |q: &Quad| footprint::footprint(q, level0(&layout), layout.max_level(), 32.0)
+                .unwrap_or(Footprint::isotropic([f64::NAN; 2], 0.0));
+            let fps = lanes.map(|q| fp(&q));
+            if let Some(four) = InTile::four(&fps, &pyramid) {
+                prop_assert_eq!(same_quads(&four, &fps, &pyramid), Ok(()));
+            } else {
+                // Made one by one only where a lane differs in level or
+                // probes, needs widening, or is too large.
+                let alone = fps.map(|fp| InTile::new(&fp, &pyramid));
+                let one_level = fps.iter().all(|f| (f.level, f.probes) == (fps[0].level, fps[0].probes));
+                prop_assert!(odd.is_some() || !one_level || alone.iter().any(Option::is_none),
+                    "{fps:?}");
+            }
+        }
+    }
+
+    /// A grid's neighbouring quads, as the lookup bench's, are made four at
+    /// once.
+    #[test]
+    fn a_grid_s_quads_are_made_four_at_once() {
+        let layout = world([WrapMode::Periodic, WrapMode::Clamp]);
+        let pyramid = Pyramid::new(layout);
+        let step = 1.0 / 8192.0;
+        let fps: [Footprint; 4] = std::array::from_fn(|k| {
+            let c = [0.3 + k as f64 * step, 0.6];
+            let quad = parallelogram(c, [step, 0.0], [0.0, step]);
+            footprint::footprint(&quad, level0(&layout), layout.max_level(), 32.0).unwrap()
+        });
+        let four = InTile::four(&fps, &pyramid).expect("made four at once");
+        assert_eq!(same_quads(&four, &fps, &pyramid), Ok(()));
     }
 
     /// Three levels finer than the footprint up to 4 probes, two up to 16,

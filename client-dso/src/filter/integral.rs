@@ -33,6 +33,7 @@
 
 use super::round::{floor, small_whole};
 use crate::colour::decode;
+use crate::wide::Isa;
 
 /// The pixels of a tile a row walk reads, per axis the first and the last
 /// (inclusive): past them the picture repeats them, as past a clamped edge
@@ -238,6 +239,57 @@ impl RowIntegrals {
             self.running_sum_in(column0, row1),
         );
         Some(channels(|k| sign * ((s00[k] - s10[k]) + (s11[k] - s01[k]))))
+    }
+
+    /// [`RowIntegrals::boundary`] (inside the tile) of four quads, corner
+    /// `j` of lane `k` at `(xs[j][k], ys[j][k])`, when each is a rectangle
+    /// aligned with the texels (`None` otherwise): each lane's
+    /// [`RowIntegrals::rectangle`], which is the reference; with AVX2 the
+    /// same sums from [`crate::wide::rectangle_sums`], the four lanes'
+    /// tests, cells and indices side by side.
+    #[inline(always)]
+    pub(crate) fn rectangles(
+        &self,
+        isa: Isa,
+        xs: &[[f64; 4]; 4],
+        ys: &[[f64; 4]; 4],
+    ) -> Option<[[f64; 4]; 4]> {
+        if self.side == 0 {
+            return None;
+        }
+        if isa.is_wide() {
+            // `rectangle`'s tests, and the far corner and sign they give.
+            let (mut sign, mut x1, mut y1) = ([0.0f64; 4], [0.0f64; 4], [0.0f64; 4]);
+            // (`&` and `|`, not `&&` and `||`: one test of all the lanes.)
+            let mut every = true;
+            for k in 0..4 {
+                let [ax, bx, cx, dx] = [xs[0][k], xs[1][k], xs[2][k], xs[3][k]];
+                let [ay, by, cy, dy] = [ys[0][k], ys[1][k], ys[2][k], ys[3][k]];
+                let level_first = (ay == by) & (bx == cx) & (cy == dy) & (dx == ax);
+                let upright_first = (ax == bx) & (by == cy) & (cx == dx) & (dy == ay);
+                every &= level_first | upright_first;
+                (sign[k], x1[k], y1[k]) = if level_first {
+                    (1.0, bx, cy)
+                } else {
+                    (-1.0, cx, by)
+                };
+            }
+            if !every {
+                return None;
+            }
+            let shape = (self.side_f64, self.side + 1);
+            let (x, y) = ([xs[0], x1], [ys[0], y1]);
+            let sums = crate::wide::rectangle_sums(isa, &self.column_sums, shape, &x, &y, &sign);
+            if sums.is_some() {
+                return sums;
+            }
+        }
+        let mut sums = [[0.0f64; 4]; 4];
+        for (k, sum) in sums.iter_mut().enumerate() {
+            let corner = |j: usize| [xs[j][k], ys[j][k]];
+            *sum = self.rectangle(&[corner(0), corner(1), corner(2), corner(3)])?;
+        }
+        Some(sums)
     }
 
     /// [`RowIntegrals::edge_inside`] of an edge upright at `x`: `∫ F dy`
@@ -624,11 +676,11 @@ impl<const N: usize> Crossings<N> {
     }
 }
 
-/// `[f(0), f(1), f(2), f(3)]`, the four channels written out: a call of
-/// `std::array::from_fn`, which is not always inlined, is compiled apart
-/// from the AVX2 build that calls it, its lanes one by one.
+/// `[f(0), f(1), f(2), f(3)]`, four channels (or lanes) written out: a
+/// call of `std::array::from_fn`, which is not always inlined, is compiled
+/// apart from the AVX2 build that calls it, its lanes one by one.
 #[inline(always)]
-fn channels(mut f: impl FnMut(usize) -> f64) -> [f64; 4] {
+pub(super) fn channels(mut f: impl FnMut(usize) -> f64) -> [f64; 4] {
     [f(0), f(1), f(2), f(3)]
 }
 
@@ -718,6 +770,47 @@ mod tests {
                 ]
             })
             .collect()
+    }
+
+    proptest! {
+        /// Four rectangles aligned with the texels summed side by side (in
+        /// AVX2 where the CPU has it) are each summed alone by `rectangle`,
+        /// bit for bit, in either winding, on the tile's borders and with
+        /// NaN among the coordinates; a lane that is no rectangle makes
+        /// them `None`, as it does alone.
+        #[test]
+        fn four_rectangles_are_each_alone(
+            seed in any::<u64>(),
+            rects in prop::array::uniform4((0.0..=SIDE as f64, 0.0..=SIDE as f64, 0.0..=SIDE as f64, 0.0..=SIDE as f64, any::<bool>())),
+            odd in prop::option::of((0usize..4, prop_oneof![Just(f64::NAN), Just(-0.0), Just(0.0), Just(SIDE as f64), Just(-1.0)])),
+            askew in prop::option::of(0usize..4),
+            baseline in any::<bool>(),
+        ) {
+            let table = RowIntegrals::new(&texels(seed), SIDE);
+            let corners: [[[f64; 2]; 4]; 4] = std::array::from_fn(|k| {
+                let (mut x0, y0, x1, y1, level_first) = rects[k];
+                if let Some((lane, v)) = odd && lane == k {
+                    x0 = v;
+                }
+                let mut c = if level_first {
+                    [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
+                } else {
+                    [[x0, y0], [x0, y1], [x1, y1], [x1, y0]]
+                };
+                if askew == Some(k) {
+                    c[2][0] += 0.25;
+                }
+                c
+            });
+            let xs = std::array::from_fn(|j| std::array::from_fn(|k| corners[k][j][0]));
+            let ys = std::array::from_fn(|j| std::array::from_fn(|k| corners[k][j][1]));
+            let alone: Option<Vec<[f64; 4]>> = corners.iter().map(|c| table.rectangle(c)).collect();
+            crate::wide::BASELINE.set(baseline);
+            let four = crate::wide::vectorized(|| table.rectangles(crate::wide::isa(), &xs, &ys));
+            crate::wide::BASELINE.set(false);
+            let bits = |sums: &[[f64; 4]]| sums.iter().map(|s| s.map(f64::to_bits)).collect::<Vec<_>>();
+            prop_assert_eq!(four.map(|f| bits(&f)), alone.map(|a| bits(&a)));
+        }
     }
 
     /// An edge's sums by [`RowIntegrals::edge_inside`] and by the general
