@@ -413,13 +413,25 @@ impl InTile {
         for k in 0..4 {
             small &= fits_whole(min_x[k], max_x[k]) & fits_whole(min_y[k], max_y[k]);
         }
-        small.then_some(FourInTile {
+        if !small {
+            return None;
+        }
+        let none = TexelRect {
+            x0: 0,
+            y0: 0,
+            x1: 0,
+            y1: 0,
+        };
+        let mut rects = [none; 4];
+        for (k, rect) in rects.iter_mut().enumerate() {
+            *rect = bounding_texels([min_x[k], max_x[k]], [min_y[k], max_y[k]]);
+        }
+        Some(FourInTile {
             level,
             xs,
             ys,
             area,
-            x: [min_x, max_x],
-            y: [min_y, max_y],
+            rects,
         })
     }
 
@@ -449,9 +461,8 @@ pub(crate) struct FourInTile {
     xs: [[f64; 4]; 4],
     ys: [[f64; 4]; 4],
     area: [f64; 4],
-    /// The corners' bounds along each axis, lowest then highest.
-    x: [[f64; 4]; 2],
-    y: [[f64; 4]; 2],
+    /// The texels each lane's quad covers.
+    rects: [TexelRect; 4],
 }
 
 impl FourInTile {
@@ -472,9 +483,13 @@ impl FourInTile {
             [shift(&v[0]), shift(&v[1]), shift(&v[2]), shift(&v[3])]
         };
         let sums = table.rectangles(isa, &local(&self.xs, ox), &local(&self.ys, oy))?;
+        // `mean`'s: `four`'s test made each area finite and not zero (its
+        // square is at least `2·MIN_WIDTH²` times the major axis's, itself
+        // at least that), so the four scales are one division.
+        let scale = channels(|k| 1.0 / self.area[k]);
         let mut means = [[0.0f32; 4]; 4];
         for (k, out) in means.iter_mut().enumerate() {
-            *out = mean(sums[k], self.area[k], isa);
+            *out = crate::wide::unit_scaled(isa, sums[k], scale[k]);
         }
         Some(means)
     }
@@ -483,13 +498,12 @@ impl FourInTile {
     #[inline(always)]
     pub(crate) fn lane(&self, k: usize) -> InTile {
         let corner = |j: usize| [self.xs[j][k], self.ys[j][k]];
-        let (x, y) = ([self.x[0][k], self.x[1][k]], [self.y[0][k], self.y[1][k]]);
         InTile {
             level: self.level,
             shape: Shape {
                 corners: [corner(0), corner(1), corner(2), corner(3)],
                 area: self.area[k],
-                rect: bounding_texels(x, y),
+                rect: self.rects[k],
             },
         }
     }
