@@ -189,13 +189,7 @@ fn axes(fp: &Footprint, layout: &Pyramid) -> ([f64; 2], [f64; 2], [f64; 2]) {
     // across it, each by a margin far above rounding (twice, in squares):
     // then neither changes, which squares tell without the root and the
     // division below (they were the longest wait of a box lookup).
-    let (squared_a, across) = (a[0] * a[0] + a[1] * a[1], cross(a, b));
-    let clear = 2.0 * MIN_WIDTH * MIN_WIDTH;
-    if squared_a <= f64::MAX
-        && squared_a >= clear
-        && across * across <= f64::MAX
-        && across * across >= clear * squared_a
-    {
+    if clear_of_min_width(a[0] * a[0] + a[1] * a[1], cross(a, b)) {
         return (c, a, b);
     }
     let mut length_a = length(a);
@@ -213,6 +207,18 @@ fn axes(fp: &Footprint, layout: &Pyramid) -> ([f64; 2], [f64; 2], [f64; 2]) {
         b = [b[0] + sign * push * n[0], b[1] + sign * push * n[1]];
     }
     (c, a, b)
+}
+
+/// Whether axes whose major one's squared length is `squared_a` and whose
+/// cross product is `across` need no widening to [`MIN_WIDTH`], by a margin
+/// of two in squares (false for non-finite values).
+#[inline(always)]
+fn clear_of_min_width(squared_a: f64, across: f64) -> bool {
+    let clear = 2.0 * MIN_WIDTH * MIN_WIDTH;
+    (squared_a <= f64::MAX)
+        & (squared_a >= clear)
+        & (across * across <= f64::MAX)
+        & (across * across >= clear * squared_a)
 }
 
 /// The slices of a footprint.
@@ -371,16 +377,11 @@ impl InTile {
         let (ax, ay) = (lanes(|fp| fp.major, 0), lanes(|fp| fp.major, 1));
         let (bx, by) = (lanes(|fp| fp.minor, 0), lanes(|fp| fp.minor, 1));
         // `axes`' test of axes that need no widening, and `cross(a, b)`.
-        let clear = 2.0 * MIN_WIDTH * MIN_WIDTH;
         let squared_a = channels(|k| ax[k] * ax[k] + ay[k] * ay[k]);
         let area = channels(|k| ax[k] * by[k] - ay[k] * bx[k]);
         let mut unwidened = true;
         for k in 0..4 {
-            let (squared_a, across) = (squared_a[k], area[k]);
-            unwidened &= (squared_a <= f64::MAX)
-                & (squared_a >= clear)
-                & (across * across <= f64::MAX)
-                & (across * across >= clear * squared_a);
+            unwidened &= clear_of_min_width(squared_a[k], area[k]);
         }
         if !unwidened {
             return None;
