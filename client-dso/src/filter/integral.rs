@@ -220,9 +220,10 @@ impl RowIntegrals {
         // at `p`: from a level edge first, the two upright ones are `b → c`
         // and `d → a`; from an upright one first, `a → b` and `c → d`, the
         // same four corners in the other order, so the other sign.
-        let (sign, x1, y1) = if a[1] == b[1] && b[0] == c[0] && c[1] == d[1] && d[0] == a[0] {
+        let (level_first, upright_first) = aligned(a, b, c, d);
+        let (sign, x1, y1) = if level_first {
             (1.0, b[0], c[1])
-        } else if a[0] == b[0] && b[1] == c[1] && c[0] == d[0] && d[1] == a[1] {
+        } else if upright_first {
             (-1.0, c[0], b[1])
         } else {
             return None;
@@ -260,18 +261,16 @@ impl RowIntegrals {
         if isa.is_wide() {
             // `rectangle`'s tests, and the far corner and sign they give.
             let (mut sign, mut x1, mut y1) = ([0.0f64; 4], [0.0f64; 4], [0.0f64; 4]);
-            // (`&` and `|`, not `&&` and `||`: one test of all the lanes.)
             let mut every = true;
             for k in 0..4 {
-                let [ax, bx, cx, dx] = [xs[0][k], xs[1][k], xs[2][k], xs[3][k]];
-                let [ay, by, cy, dy] = [ys[0][k], ys[1][k], ys[2][k], ys[3][k]];
-                let level_first = (ay == by) & (bx == cx) & (cy == dy) & (dx == ax);
-                let upright_first = (ax == bx) & (by == cy) & (cx == dx) & (dy == ay);
+                let corner = |j: usize| [xs[j][k], ys[j][k]];
+                let [a, b, c, d] = [corner(0), corner(1), corner(2), corner(3)];
+                let (level_first, upright_first) = aligned(a, b, c, d);
                 every &= level_first | upright_first;
                 (sign[k], x1[k], y1[k]) = if level_first {
-                    (1.0, bx, cy)
+                    (1.0, b[0], c[1])
                 } else {
-                    (-1.0, cx, by)
+                    (-1.0, c[0], b[1])
                 };
             }
             if !every {
@@ -674,6 +673,16 @@ impl<const N: usize> Crossings<N> {
         let (ga, gb) = (integral(g0, f0, f1, x), integral(g1, h0, h1, self.xb[k]));
         channels(|c| (gb[c] - ga[c]) * weight)
     }
+}
+
+/// Whether the quad `a b c d` is a rectangle aligned with the texels from a
+/// level edge first, and whether from an upright edge first (`&`, not
+/// `&&`: one test, where four lanes are tested side by side).
+#[inline(always)]
+fn aligned(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> (bool, bool) {
+    let level_first = (a[1] == b[1]) & (b[0] == c[0]) & (c[1] == d[1]) & (d[0] == a[0]);
+    let upright_first = (a[0] == b[0]) & (b[1] == c[1]) & (c[0] == d[0]) & (d[1] == a[1]);
+    (level_first, upright_first)
 }
 
 /// `[f(0), f(1), f(2), f(3)]`, four channels (or lanes) written out: a
