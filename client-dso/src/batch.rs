@@ -172,10 +172,12 @@ fn run_with(
     // read a tile only when they are planned onto it).
     let mut plans: [Option<PlanBounds>; hot::SLOTS] = [None; hot::SLOTS];
     let mut planner = Planner::default();
-    // Point, bilinear and trilinear lookups for linear output read a tile's
+    // Point, bilinear and trilinear lookups for linear output, and gaussian
+    // lookups (which weigh in linear light for either output), read a tile's
     // decoded texels once it has them; they are made once it has been read
     // often enough to pay for them.
-    let decodes = isotropic && settings.output == colour::Output::Linear;
+    let decodes = (isotropic && settings.output == colour::Output::Linear)
+        || settings.filter == Filter::Gaussian;
     let mut nonfinite = 0;
     let mut general = 0;
     let mut index = 0;

@@ -105,6 +105,16 @@ impl HotTexels<'_> {
         x0 <= x1 && x1 <= side && y0 <= y1 && y1 <= side
     }
 
+    /// Texels `i0..i1` of row `j` of `texels`, the tile's bytes or decoded
+    /// texels (inside the tile where [`HotTexels::holds`] said so; else
+    /// what of them `texels` has).
+    #[inline(always)]
+    fn row<'t, T>(&self, texels: &'t [T], j: i64, i0: i64, i1: i64) -> &'t [T] {
+        let at = (j - self.oy) as usize * self.side + (i0 - self.ox) as usize;
+        let end = at + (i1 - i0) as usize;
+        texels.get(at..end).unwrap_or(&[])
+    }
+
     /// Texel `(i, j)`, which [`HotTexels::holds`] said the tile has.
     #[inline(always)]
     fn texel(&self, i: i64, j: i64) -> [u8; 4] {
@@ -1115,7 +1125,9 @@ fn gaussian_block(
 }
 
 /// `lanes` weighed from each lane's tile, as [`gaussian`] picks it: the
-/// first hot tile that holds its texels; `None` unless it is opaque.
+/// first hot tile that holds its texels; `None` unless it is opaque. From
+/// the tiles' decoded texels when every lane's tile has them (the same
+/// values as its bytes through the table).
 #[inline(always)]
 fn weigh_opaque_lanes<L: gaussian::OpaqueLanes<BLOCK>>(
     hot: &Held<'_>,
@@ -1124,22 +1136,58 @@ fn weigh_opaque_lanes<L: gaussian::OpaqueLanes<BLOCK>>(
 ) -> Option<[[f32; 4]; BLOCK]> {
     let level = lanes.level();
     let first = (held(hot, level, 0), held(hot, level, 1));
-    let mut tiles = [None; BLOCK];
-    for (tile, &rect) in tiles.iter_mut().zip(lanes.rects()) {
+    // Mostly the first tile holds the rectangle around every lane's, so
+    // each lane's own (none empty, as `rects` says): one test for the block,
+    // and rows read from one tile.
+    let rects = lanes.rects();
+    let around = rects.iter().fold(rects[0], |a, r| TexelRect {
+        x0: a.x0.min(r.x0),
+        y0: a.y0.min(r.y0),
+        x1: a.x1.max(r.x1),
+        y1: a.y1.max(r.y1),
+    });
+    if let Some(t) = first.0.filter(|t| t.holds(around) && t.opaque) {
+        #[cfg(test)]
+        GAUSSIAN_DECODED.with(|d| d.set(d.get() + usize::from(t.decoded.is_some())));
+        return match t.decoded {
+            Some(decoded) => lanes.weigh_opaque(|_, j, i0, i1| t.row(decoded, j, i0, i1), room),
+            None => {
+                let bytes = t.texels.as_chunks::<4>().0;
+                lanes.weigh_opaque(|_, j, i0, i1| t.row(bytes, j, i0, i1), room)
+            }
+        };
+    }
+    let mut tiles = [first.0; BLOCK];
+    let mut decoded = true;
+    for (tile, &rect) in tiles.iter_mut().zip(rects) {
         let holds = |t: &&HotTexels<'_>| t.holds(rect);
         match first.0.filter(holds).or_else(|| first.1.filter(holds)) {
-            Some(t) if t.opaque => *tile = Some(t),
+            Some(t) if t.opaque => {
+                decoded &= t.decoded.is_some();
+                *tile = Some(t);
+            }
             _ => return None,
         }
     }
-    let row = |k: usize, j: i64, i0: i64, i1: i64| {
-        let Some(t) = tiles[k] else { return &[][..] };
-        // Inside the tile: `holds` said so for the lane's rectangle.
-        let at = ((j - t.oy) as usize * t.side + (i0 - t.ox) as usize) * 4;
-        let end = at + (i1 - i0) as usize * 4;
-        t.texels.get(at..end).unwrap_or(&[]).as_chunks::<4>().0
-    };
-    lanes.weigh_opaque(row, room)
+    #[cfg(test)]
+    GAUSSIAN_DECODED.with(|d| d.set(d.get() + usize::from(decoded)));
+    if decoded {
+        lanes.weigh_opaque(
+            |k, j, i0, i1| match tiles[k] {
+                Some(t) => t.row(t.decoded.unwrap_or(&[]), j, i0, i1),
+                None => &[],
+            },
+            room,
+        )
+    } else {
+        lanes.weigh_opaque(
+            |k, j, i0, i1| match tiles[k] {
+                Some(t) => t.row(t.texels.as_chunks::<4>().0, j, i0, i1),
+                None => &[],
+            },
+            room,
+        )
+    }
 }
 
 #[cfg(test)]
@@ -1147,6 +1195,8 @@ thread_local! {
     /// Blocks [`gaussian_block`] weighed on this thread, of small ellipses
     /// and of larger ones, for tests to see which way lookups went.
     static GAUSSIAN_BLOCKS: std::cell::RefCell<[usize; 2]> = const { std::cell::RefCell::new([0; 2]) };
+    /// Blocks of opaque lanes whose tiles all had their texels decoded.
+    static GAUSSIAN_DECODED: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
 }
 
 /// A gaussian lookup, given its ellipse when its footprint was common (see
@@ -1622,9 +1672,11 @@ mod tests {
             };
             let layout = world([WrapMode::Periodic, WrapMode::Clamp]);
             let before = GAUSSIAN_BLOCKS.with(|b| *b.borrow());
+            let decoded_before = GAUSSIAN_DECODED.with(|d| d.get());
             same_as_alone_over(layout, &settings, quads, texel).unwrap();
             let after = GAUSSIAN_BLOCKS.with(|b| *b.borrow());
-            [after[0] - before[0], after[1] - before[1]]
+            let decoded = GAUSSIAN_DECODED.with(|d| d.get()) - decoded_before;
+            [after[0] - before[0], after[1] - before[1], decoded]
         };
         // Across several 32-texel tiles: magnified (size 1e-4) or not.
         let round = |size| grid([0.3, 0.4], size, 0.3, 1.0, 16, &[0.0, 0.2]);
@@ -1648,24 +1700,35 @@ mod tests {
         };
         for output in [Output::Linear, Output::Encoded] {
             for size in [1e-4, 2e-3] {
-                let [small, larger] = blocks(opaque_texel, &round(size), output);
+                let [small, larger, decoded] = blocks(opaque_texel, &round(size), output);
                 // Of the three runs' 96 blocks, 44 (magnified) and 60 here:
-                // the others straddle more tiles than are hot.
+                // the others straddle more tiles than are hot. The third
+                // run's (its tiles decoded) from the decoded texels.
                 assert!(small >= 40 && larger == 0, "{size} {output:?}: {small}");
-                assert_eq!(blocks(mostly_opaque_texel, &round(size), output), [0, 0]);
+                assert!(
+                    decoded >= small / 4,
+                    "{size} {output:?}: {decoded} of {small}"
+                );
+                assert_eq!(blocks(mostly_opaque_texel, &round(size), output), [0, 0, 0]);
             }
             for angle in [0.0, 0.5] {
-                let [small, larger] = blocks(opaque_texel, &thin(angle), output);
+                let [small, larger, decoded] = blocks(opaque_texel, &thin(angle), output);
                 // Of the three runs' 96 blocks, 48 straight and 48 turned.
                 assert!(small == 0 && larger >= 40, "{angle} {output:?}: {larger}");
-                assert_eq!(blocks(mostly_opaque_texel, &thin(angle), output), [0, 0]);
+                assert!(
+                    decoded >= larger / 4,
+                    "{angle} {output:?}: {decoded} of {larger}"
+                );
+                assert_eq!(blocks(mostly_opaque_texel, &thin(angle), output), [0, 0, 0]);
             }
         }
     }
 
     /// A tile's texels are decoded once batches have read it
     /// `DECODE_AFTER_PER_PIXEL` lookups a pixel while it was hot, and not
-    /// before; batches for encoded output, and box lookups, decode nothing.
+    /// before; batches of point, bilinear and trilinear lookups for encoded
+    /// output, and box lookups, decode nothing (gaussian lookups weigh in
+    /// linear light for either output).
     #[test]
     fn tiles_read_often_are_decoded() {
         let layout = world([WrapMode::Periodic, WrapMode::Clamp]);
@@ -1699,22 +1762,33 @@ mod tests {
             (fetched.borrow().len(), decoded_after)
         };
         let batches = 4 * threshold / quads.len();
-        for filter in [Filter::Point, Filter::Bilinear, Filter::Trilinear] {
-            let (tiles, decoded_after) = run(&Settings::new(filter), batches);
+        let gaussian_encoded = Settings {
+            output: Output::Encoded,
+            ..Settings::new(Filter::Gaussian)
+        };
+        let decoding = [
+            Filter::Point,
+            Filter::Bilinear,
+            Filter::Trilinear,
+            Filter::Gaussian,
+        ]
+        .map(Settings::new);
+        for settings in decoding.iter().chain([&gaussian_encoded]) {
+            let (tiles, decoded_after) = run(settings, batches);
             assert!(
                 !decoded_after.is_empty(),
-                "{filter:?}: {tiles} tiles, none decoded"
+                "{settings:?}: {tiles} tiles, none decoded"
             );
             for &after in decoded_after.iter().filter(|&&a| a != usize::MAX) {
                 assert!(
                     after >= threshold,
-                    "{filter:?}: decoded after {after} lookups"
+                    "{settings:?}: decoded after {after} lookups"
                 );
             }
             // The tiles a lookup reads in the end are decoded.
             assert!(
                 decoded_after.iter().any(|&a| a <= 2 * threshold),
-                "{filter:?} {decoded_after:?}"
+                "{settings:?} {decoded_after:?}"
             );
         }
         let encoded = Settings {

@@ -540,7 +540,8 @@ pub(crate) trait OpaqueLanes<const N: usize> {
     /// The lanes' level.
     fn level(&self) -> u32;
 
-    /// Each lane's `rect`, as [`Ellipse::reads`] gives it.
+    /// Each lane's `rect`, as [`Ellipse::reads`] gives it: none empty (at
+    /// least one texel wide and high).
     fn rects(&self) -> &[TexelRect; N];
 
     /// Room the weighing works in, kept from block to block (see
@@ -548,14 +549,46 @@ pub(crate) trait OpaqueLanes<const N: usize> {
     type Room;
 
     /// [`Ellipse::weigh`] of each lane, bit for bit: `row(k, j, i0, i1)`
-    /// gives lane `k`'s texels `i0..i1` of row `j`. `None` when a lane's
-    /// weights do not sum to a positive finite total (`weigh` then reads the
-    /// nearest texel), or a row is not all there.
-    fn weigh_opaque<'t>(
+    /// gives lane `k`'s texels `i0..i1` of row `j`, as bytes or decoded.
+    /// `None` when a lane's weights do not sum to a positive finite total
+    /// (`weigh` then reads the nearest texel), or a row is not all there.
+    fn weigh_opaque<'t, T: OpaqueTexel + 't>(
         &self,
-        row: impl Fn(usize, i64, i64, i64) -> &'t [[u8; 4]],
+        row: impl Fn(usize, i64, i64, i64) -> &'t [T],
         room: &mut Self::Room,
     ) -> Option<[[f32; 4]; N]>;
+}
+
+/// An opaque texel as [`Ellipse::weigh`] adds it: premultiplied linear RGBA,
+/// the values of [`decode`].
+pub(crate) trait OpaqueTexel {
+    fn linear(&self) -> [f32; 4];
+}
+
+impl OpaqueTexel for [u8; 4] {
+    /// Its bytes read as one word and shifted out: more instructions than
+    /// three loads of a byte, and faster (4% at anisotropy 8), the loop's
+    /// loads being what it waits on, it seems.
+    #[inline(always)]
+    fn linear(&self) -> [f32; 4] {
+        let bits = u32::from_le_bytes(*self);
+        [
+            DECODE[(bits & 0xff) as usize],
+            DECODE[(bits >> 8 & 0xff) as usize],
+            DECODE[(bits >> 16 & 0xff) as usize],
+            1.0,
+        ]
+    }
+}
+
+/// A tile's texels decoded ([`decode`] of each: of an opaque texel exactly
+/// the table's values and 1), one load a texel instead of a load and three
+/// look-ups.
+impl OpaqueTexel for [f32; 4] {
+    #[inline(always)]
+    fn linear(&self) -> [f32; 4] {
+        *self
+    }
 }
 
 /// Each lane's sums divided by its total, as [`Ellipse::weigh`] ends with
@@ -600,9 +633,9 @@ impl<const N: usize> OpaqueLanes<N> for SmallLanes<N> {
     /// (each lane's outside its own box unused); then each lane's texels,
     /// row by row as `weigh` adds them.
     #[inline(always)]
-    fn weigh_opaque<'t>(
+    fn weigh_opaque<'t, T: OpaqueTexel + 't>(
         &self,
-        row: impl Fn(usize, i64, i64, i64) -> &'t [[u8; 4]],
+        row: impl Fn(usize, i64, i64, i64) -> &'t [T],
         (): &mut (),
     ) -> Option<[[f32; 4]; N]> {
         let width = self
@@ -633,7 +666,6 @@ impl<const N: usize> OpaqueLanes<N> for SmallLanes<N> {
                 }
             }
         }
-        let decode = &DECODE;
         let mut sums = [[0.0f32; 4]; N];
         for (k, sums) in sums.iter_mut().enumerate() {
             // Kept in registers through the lane's texels.
@@ -642,14 +674,8 @@ impl<const N: usize> OpaqueLanes<N> for SmallLanes<N> {
             for (r, weights) in (0..self.height[k]).zip(weights.iter()) {
                 for (p, weights) in row(k, self.y0[k] + r, x0, x1).iter().zip(weights) {
                     let w = weights[k];
-                    // `decode` of an opaque texel, as `weigh_row` adds it.
-                    let p = [
-                        decode[p[0] as usize],
-                        decode[p[1] as usize],
-                        decode[p[2] as usize],
-                        1.0,
-                    ];
-                    for (sum, p) in sum.iter_mut().zip(p) {
+                    // As `weigh_row` adds it.
+                    for (sum, p) in sum.iter_mut().zip(p.linear()) {
                         *sum += w * p;
                     }
                 }
@@ -768,12 +794,11 @@ impl<const N: usize> OpaqueLanes<N> for SpanLanes<N> {
     /// lane's texels, as `weigh` adds them. (Rows a lane has no span in add
     /// nothing, as in `weigh`.)
     #[inline(always)]
-    fn weigh_opaque<'t>(
+    fn weigh_opaque<'t, T: OpaqueTexel + 't>(
         &self,
-        row: impl Fn(usize, i64, i64, i64) -> &'t [[u8; 4]],
+        row: impl Fn(usize, i64, i64, i64) -> &'t [T],
         weights: &mut LaneWeights<N>,
     ) -> Option<[[f32; 4]; N]> {
-        let decode = &DECODE;
         let mut sums = [[0.0f32; 4]; N];
         let height = self.height.iter().fold(0, |a, &b| a.max(b)).min(SPAN_ROWS);
         for r in 0..height {
@@ -825,19 +850,8 @@ impl<const N: usize> OpaqueLanes<N> for SpanLanes<N> {
                 let mut s = *sum;
                 for (p, weights) in texels.iter().zip(weights.iter()) {
                     let w = weights[k];
-                    // `decode` of an opaque texel, as `weigh_row` adds it;
-                    // its bytes read as one word and shifted out: more
-                    // instructions than three loads of a byte, and faster
-                    // (4% at anisotropy 8), the loop's loads being what it
-                    // waits on, it seems.
-                    let bits = u32::from_le_bytes(*p);
-                    let p = [
-                        decode[(bits & 0xff) as usize],
-                        decode[(bits >> 8 & 0xff) as usize],
-                        decode[(bits >> 16 & 0xff) as usize],
-                        1.0,
-                    ];
-                    for (s, p) in s.iter_mut().zip(p) {
+                    // As `weigh_row` adds it.
+                    for (s, p) in s.iter_mut().zip(p.linear()) {
                         *s += w * p;
                     }
                 }
@@ -1146,8 +1160,9 @@ mod tests {
         let texels: Vec<[u8; 4]> = (0..SIDE * SIDE)
             .map(|k| texel(k % SIDE, k / SIDE))
             .collect();
-        let row =
-            |j: i64, i0: i64, i1: i64| &texels[(j * SIDE + i0) as usize..(j * SIDE + i1) as usize];
+        let decoded: Vec<[f32; 4]> = texels.iter().map(|&p| decode(p)).collect();
+        let at = |j: i64, i0: i64, i1: i64| (j * SIDE + i0) as usize..(j * SIDE + i1) as usize;
+        let row = |j: i64, i0: i64, i1: i64| &texels[at(j, i0, i1)];
         let strategy = (
             prop::array::uniform2(60.0f64..100.0),
             0.3f64..24.0,
@@ -1184,26 +1199,39 @@ mod tests {
                     let e = ellipses.get(k).unwrap();
                     e.weigh(|j, i0, i1| row(j, i0, i1).iter(), texel)
                 });
-                let lanes = |_: usize, j: i64, i0: i64, i1: i64| row(j, i0, i1);
+                let bytes = |_: usize, j: i64, i0: i64, i1: i64| row(j, i0, i1);
+                let decoded = |_: usize, j: i64, i0: i64, i1: i64| &decoded[at(j, i0, i1)];
                 let mut scratch = LaneScratch::<8>::new();
                 let small = ellipses.small_lanes(0, &mut scratch.small);
                 let spans = ellipses.span_lanes(0, &mut scratch.spans);
                 prop_assert!(!(small && spans));
+                // From the texels' bytes, then from them decoded.
                 let side_by_side = if small {
-                    (scratch.small.weigh_opaque(lanes, &mut ()), 0)
+                    let small = &scratch.small;
+                    let values = [
+                        small.weigh_opaque(bytes, &mut ()),
+                        small.weigh_opaque(decoded, &mut ()),
+                    ];
+                    (values, 0)
                 } else if spans {
-                    (scratch.spans.weigh_opaque(lanes, &mut scratch.weights), 1)
+                    let (spans, weights) = (&scratch.spans, &mut scratch.weights);
+                    let values = [
+                        spans.weigh_opaque(bytes, weights),
+                        spans.weigh_opaque(decoded, weights),
+                    ];
+                    (values, 1)
                 } else {
                     return Ok(());
                 };
-                let (Some(values), kind) = side_by_side else {
+                let ([Some(values), Some(from_decoded)], kind) = side_by_side else {
                     return Err(TestCaseError::fail("no values"));
                 };
                 let mut t = taken.get();
                 t[kind] += 1;
                 taken.set(t);
-                for (got, want) in values.iter().zip(&alone) {
+                for ((got, decoded), want) in values.iter().zip(&from_decoded).zip(&alone) {
                     prop_assert_eq!(got.map(f32::to_bits), want.map(f32::to_bits));
+                    prop_assert_eq!(decoded.map(f32::to_bits), want.map(f32::to_bits));
                 }
                 Ok(())
             })
