@@ -1172,21 +1172,21 @@ fn weigh_opaque_lanes<L: gaussian::OpaqueLanes<BLOCK>>(
     #[cfg(test)]
     GAUSSIAN_DECODED.with(|d| d.set(d.get() + usize::from(decoded)));
     if decoded {
-        lanes.weigh_opaque(
-            |k, j, i0, i1| match tiles[k] {
-                Some(t) => t.row(t.decoded.unwrap_or(&[]), j, i0, i1),
-                None => &[],
-            },
-            room,
-        )
+        lanes.weigh_opaque(lane_rows(&tiles, |t| t.decoded.unwrap_or(&[])), room)
     } else {
-        lanes.weigh_opaque(
-            |k, j, i0, i1| match tiles[k] {
-                Some(t) => t.row(t.texels.as_chunks::<4>().0, j, i0, i1),
-                None => &[],
-            },
-            room,
-        )
+        lanes.weigh_opaque(lane_rows(&tiles, |t| t.texels.as_chunks::<4>().0), room)
+    }
+}
+
+/// Lane `k`'s texels `i0..i1` of row `j`, from `texels` of its own tile.
+#[inline(always)]
+fn lane_rows<'t, T: 't>(
+    tiles: &[Option<&HotTexels<'t>>; BLOCK],
+    texels: impl Fn(&HotTexels<'t>) -> &'t [T],
+) -> impl Fn(usize, i64, i64, i64) -> &'t [T] {
+    move |k, j, i0, i1| match tiles[k] {
+        Some(t) => t.row(texels(t), j, i0, i1),
+        None => &[],
     }
 }
 
