@@ -31,7 +31,7 @@
 //! saves a steep edge's step reading and decoding the texel, the column
 //! tables a steep edge's steps through its whole rows.
 
-use super::round::{floor, small_whole};
+use super::round::{EXACT_BELOW, floor, small_whole};
 use crate::colour::decode;
 use crate::wide::Isa;
 
@@ -197,8 +197,13 @@ impl RowIntegrals {
             return self.edge_vertical(edge, sum);
         }
         let rows = self.rows_crossed(edge);
+        let (lo, hi, _) = edge;
+        let dxdy = (hi[0] - lo[0]) / (hi[1] - lo[1]);
         match self.column_of(edge) {
             Some(column) => self.edge_in_column(edge, rows, column, &mut sum),
+            None if (SHALLOW..=EXACT_BELOW).contains(&dxdy.abs()) => {
+                self.edge_across_rows(edge, rows, dxdy, &mut sum)
+            }
             None => self.edge_planned(edge, rows, &mut sum),
         }
         sum
@@ -425,6 +430,82 @@ impl RowIntegrals {
     }
 
     /// [`RowIntegrals::edge_inside`] of an edge `lo → hi` (upwards, its sum
+    /// taking `sign`) at least [`SHALLOW`], over pixel rows `rows`, from
+    /// where it crosses the rows' borders. In each row `∫ F dy` is `(G(x1) −
+    /// G(x0)) / dxdy` between the row's two crossings, so the edge's sum is
+    /// `G` of the last row at `hi` less `G` of the first at `lo`, plus at
+    /// each border between rows `G` of the row below less `G` of the row
+    /// above at the one crossing there, all over `dxdy`: one texel found and
+    /// two rows read a border, where the row plan finds two texels a row.
+    /// The same sums as the row plan's up to rounding (a difference of `G`
+    /// over a row's stretch loses about `G`'s last bit over `dxdy`, hence
+    /// the bound on the slope).
+    #[inline(always)]
+    fn edge_across_rows(
+        &self,
+        (lo, hi, sign): Upwards,
+        std::ops::Range { start: first, end }: std::ops::Range<usize>,
+        dxdy: f64,
+        sum: &mut [f64; 4],
+    ) {
+        let stride = self.side + 1;
+        let Some(last) = end.checked_sub(1).filter(|&last| last >= first) else {
+            return;
+        };
+        let (to, from) = (
+            self.integral_at(last, hi[0]),
+            self.integral_at(first, lo[0]),
+        );
+        let mut acc = channels(|k| to[k] - from[k]);
+        // The border under row `r` (`first < r ≤ last`), at height `r`.
+        let mut border = first as f64;
+        for r in first + 1..=last {
+            border += 1.0;
+            let (column, across) = self.cell(lo[0] + (border - lo[1]) * dxdy);
+            let at = (r - 1) * stride + whole_index(column);
+            let (Some(&g_below), Some(&g_above)) =
+                (self.integrals.get(at), self.integrals.get(at + stride))
+            else {
+                continue;
+            };
+            // Both rows' corners (one test of the bounds for both).
+            let Some((&[f0_below, f1_below, ..], &[f0_above, f1_above])) = self
+                .sums
+                .get(at..at + stride + 2)
+                .map(|corners| corners.split_at(stride))
+            else {
+                continue;
+            };
+            // `G` below less `G` above, as one `integral` of the differences.
+            let difference = |a: [f64; 4], b: [f64; 4]| channels(|k| a[k] - b[k]);
+            let part = integral(
+                difference(g_below, g_above),
+                difference(f0_below, f0_above),
+                difference(f1_below, f1_above),
+                across,
+            );
+            for k in 0..4 {
+                acc[k] += part[k];
+            }
+        }
+        let scale = sign / dxdy;
+        for k in 0..4 {
+            sum[k] += scale * acc[k];
+        }
+    }
+
+    /// `G` of row `row` at `x` (inside the tile).
+    #[inline(always)]
+    fn integral_at(&self, row: usize, x: f64) -> [f64; 4] {
+        let (column, across) = self.cell(x);
+        let at = row * (self.side + 1) + whole_index(column);
+        match (self.sums.get(at..at + 2), self.integrals.get(at)) {
+            (Some(&[f0, f1]), Some(&g0)) => integral(g0, f0, f1, across),
+            _ => [0.0; 4],
+        }
+    }
+
+    /// [`RowIntegrals::edge_inside`] of an edge `lo → hi` (upwards, its sum
     /// taking `sign`) within the column of texels from `column` (whole, in
     /// `[0, side)`) to `column + 1`, over pixel rows `rows`: in each row,
     /// the rise times `F` midway up the row's stretch, which on a stretch
@@ -595,6 +676,11 @@ impl RowIntegrals {
 
 /// Rows [`RowIntegrals::edge_inside`] plans at once.
 const ROWS: usize = 4;
+
+/// The least slope (`|dx/dy|`, texels across a row) of an edge walked by
+/// [`RowIntegrals::edge_across_rows`]; a steeper one is planned row by row,
+/// where a stretch within one texel reads `F` alone.
+const SHALLOW: f64 = 1.0 / 16.0;
 
 /// Where an edge crosses `N` rows, as each row's part of the edge's sum
 /// reads it (side by side, one array per field, so that the compiler plans
@@ -903,6 +989,41 @@ mod tests {
             }
             table.edge::<false>(whole, p, q, &mut want);
             prop_assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "{:?} vs {:?}", got, want);
+        }
+
+        /// An edge at least [`SHALLOW`] across a row, walked by where it
+        /// crosses the rows' borders, has the general walk's sums up to
+        /// rounding, in a small tile and in one of the cache's size (where
+        /// `G` reaches about 2^15 and its differences lose the most), on
+        /// texel borders and the tile's too; and `edge_inside` takes it.
+        #[test]
+        fn the_walk_across_rows_is_the_general_walk(
+            seed in any::<u64>(),
+            p in prop::array::uniform2(0.0f64..=1.0),
+            q in prop::array::uniform2(0.0f64..=1.0),
+            snap in 0u8..16,
+            whole_tile in any::<bool>(),
+        ) {
+            let side = if whole_tile { 256 } else { SIDE };
+            let table = RowIntegrals::new(&texels_of(seed, side), side);
+            let on = |v: f64, bit: u8| {
+                let v = v * side as f64;
+                if snap & bit != 0 { v.round() } else { v }
+            };
+            let (p, q) = ([on(p[0], 1), on(p[1], 2)], [on(q[0], 4), on(q[1], 8)]);
+            let edge = upwards(p, q);
+            prop_assume!(edge.is_some());
+            let edge @ (lo, hi, _) = edge.expect("not level");
+            let dxdy = (hi[0] - lo[0]) / (hi[1] - lo[1]);
+            prop_assume!(dxdy.abs() >= SHALLOW && table.column_of(edge).is_none());
+            let mut across = [0.0f64; 4];
+            table.edge_across_rows(edge, table.rows_crossed(edge), dxdy, &mut across);
+            let (inside, want) = inside_and_walked(&table, side, p, q);
+            let bound = if whole_tile { 1e-9 } else { 1e-11 };
+            for k in 0..4 {
+                prop_assert!((across[k] - want[k]).abs() <= bound * (1.0 + want[k].abs()), "{:?} vs {:?}", across, want);
+            }
+            prop_assert_eq!(inside.map(f64::to_bits), across.map(f64::to_bits));
         }
 
         /// An edge within one column of texels, walked without a plan per
