@@ -908,6 +908,20 @@ mod tests {
         }
     }
 
+    /// The side and table of a tile of [`SIDE`] or, `whole`, of the cache's
+    /// size (where the tables' values are largest and lose the most).
+    fn small_or_whole_tile(seed: u64, whole: bool) -> (usize, RowIntegrals) {
+        let side = if whole { 256 } else { SIDE };
+        (side, RowIntegrals::new(&texels_of(seed, side), side))
+    }
+
+    /// `v` (a fraction of the tile's side) in pixels, `snapped` to a whole
+    /// number (a texel's border).
+    fn in_pixels(v: f64, side: usize, snapped: bool) -> f64 {
+        let v = v * side as f64;
+        if snapped { v.round() } else { v }
+    }
+
     /// An edge's sums by [`RowIntegrals::edge_inside`] and by the general
     /// walk, in a tile `side` texels across.
     fn inside_and_walked(
@@ -1004,12 +1018,8 @@ mod tests {
             snap in 0u8..16,
             whole_tile in any::<bool>(),
         ) {
-            let side = if whole_tile { 256 } else { SIDE };
-            let table = RowIntegrals::new(&texels_of(seed, side), side);
-            let on = |v: f64, bit: u8| {
-                let v = v * side as f64;
-                if snap & bit != 0 { v.round() } else { v }
-            };
+            let (side, table) = small_or_whole_tile(seed, whole_tile);
+            let on = |v: f64, bit: u8| in_pixels(v, side, snap & bit != 0);
             let (p, q) = ([on(p[0], 1), on(p[1], 2)], [on(q[0], 4), on(q[1], 8)]);
             let edge = upwards(p, q);
             prop_assume!(edge.is_some());
@@ -1093,12 +1103,8 @@ mod tests {
             snap in 0u8..8,
             whole_tile in any::<bool>(),
         ) {
-            let side = if whole_tile { 256 } else { SIDE };
-            let table = RowIntegrals::new(&texels_of(seed, side), side);
-            let on = |v: f64, bit: u8| {
-                let v = v * side as f64;
-                if snap & bit != 0 { v.round() } else { v }
-            };
+            let (side, table) = small_or_whole_tile(seed, whole_tile);
+            let on = |v: f64, bit: u8| in_pixels(v, side, snap & bit != 0);
             let (p, q) = ([on(x, 1), on(ys[0], 2)], [on(x, 1), on(ys[1], 4)]);
             let (got, want) = inside_and_walked(&table, side, p, q);
             for k in 0..4 {
