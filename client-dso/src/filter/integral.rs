@@ -459,10 +459,13 @@ impl RowIntegrals {
         let mut acc = channels(|k| to[k] - from[k]);
         // The border under row `r` (`first < r ≤ last`), at height `r`.
         let mut border = first as f64;
-        for r in first + 1..=last {
+        // Where the row below the border starts in the tables.
+        let mut below = first * stride;
+        for _ in first + 1..=last {
             border += 1.0;
             let (column, across) = self.cell(lo[0] + (border - lo[1]) * dxdy);
-            let at = (r - 1) * stride + whole_index(column);
+            let at = below + whole_index(column);
+            below += stride;
             let (Some(&g_below), Some(&g_above)) =
                 (self.integrals.get(at), self.integrals.get(at + stride))
             else {
