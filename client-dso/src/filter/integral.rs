@@ -457,9 +457,9 @@ impl RowIntegrals {
             self.integral_at(first, lo[0]),
         );
         let mut acc = channels(|k| to[k] - from[k]);
-        // The border under row `r` (`first < r ≤ last`), at height `r`.
+        // Each border between rows `first ..= last`, at its height `border`;
+        // and where the row below it starts in the tables.
         let mut border = first as f64;
-        // Where the row below the border starts in the tables.
         let mut below = first * stride;
         for _ in first + 1..=last {
             border += 1.0;
