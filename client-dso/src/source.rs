@@ -161,6 +161,48 @@ impl PlanBounds {
             & (y_lo <= rect.y0)
             & (rect.y0 < y_hi)
     }
+
+    /// Whether the plan holds every rectangle of which `range` is the
+    /// range: [`PlanBounds::holds`]' tests are each of one corner
+    /// coordinate against one bound, so the extremes stand for them all.
+    #[inline(always)]
+    pub(crate) fn holds_every(&self, range: RectRange) -> bool {
+        let [[x_lo, x_hi], [y_lo, y_hi]] = self.starts;
+        (range.x1 <= self.ends[0])
+            & (range.y1 <= self.ends[1])
+            & (x_lo <= range.x0[0])
+            & (range.x0[1] < x_hi)
+            & (y_lo <= range.y0[0])
+            & (range.y0[1] < y_hi)
+    }
+}
+
+/// Of some rectangles, the least and the greatest first corner along each
+/// axis, and the greatest far corner: what [`PlanBounds::holds_every`]
+/// tests of them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct RectRange {
+    pub x0: [i64; 2],
+    pub y0: [i64; 2],
+    pub x1: i64,
+    pub y1: i64,
+}
+
+impl RectRange {
+    /// The range of `rects` (the reference of those found otherwise).
+    #[cfg(test)]
+    pub(crate) fn of(rects: &[TexelRect]) -> Option<RectRange> {
+        let extremes = |v: fn(&TexelRect) -> i64| {
+            let all = rects.iter().map(v);
+            Some([all.clone().min()?, all.max()?])
+        };
+        Some(RectRange {
+            x0: extremes(|r| r.x0)?,
+            y0: extremes(|r| r.y0)?,
+            x1: extremes(|r| r.x1)?[1],
+            y1: extremes(|r| r.y1)?[1],
+        })
+    }
 }
 
 /// Calls `f` with every tile `plan` would read for `rect`.
@@ -527,6 +569,40 @@ pub(crate) mod tests {
             if bounds.holds(near) {
                 prop_assert_eq!(plan(&pyramid, level, near), made, "{:?}", near);
             }
+        }
+    }
+
+    proptest! {
+        // (Cheap cases, and each wrong test of the bounds fails only on
+        // some of them: 4,096 catch each in every run seen.)
+        #![proptest_config(ProptestConfig::with_cases(4096))]
+
+        /// The bounds hold every one of some rectangles exactly when they
+        /// hold each, near the bounds' ends.
+        #[test]
+        fn bounds_hold_every_rectangle_when_they_hold_each(
+            lo in prop::array::uniform2(-2i64..2),
+            width in prop::array::uniform2(1i64..4),
+            reach in prop::array::uniform2(-1i64..4),
+            // Each rectangle's start, from just before the bounds' to just
+            // past them, and its size.
+            rects in prop::collection::vec((0.0..1.0, 0.0..1.0, 1i64..4, 1i64..4), 1..5),
+        ) {
+            let starts = [[lo[0], lo[0] + width[0]], [lo[1], lo[1] + width[1]]];
+            let bounds = PlanBounds {
+                starts,
+                ends: [starts[0][1] + reach[0], starts[1][1] + reach[1]],
+            };
+            let near = |t: f64, [lo, hi]: [i64; 2]| lo - 1 + (t * (hi - lo + 2) as f64) as i64;
+            let rects: Vec<TexelRect> = rects
+                .iter()
+                .map(|&(tx, ty, w, h)| {
+                    let (x0, y0) = (near(tx, starts[0]), near(ty, starts[1]));
+                    TexelRect { x0, y0, x1: x0 + w, y1: y0 + h }
+                })
+                .collect();
+            let range = RectRange::of(&rects).unwrap();
+            prop_assert_eq!(bounds.holds_every(range), rects.iter().all(|&r| bounds.holds(r)), "{:?}", rects);
         }
     }
 

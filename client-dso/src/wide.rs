@@ -164,6 +164,10 @@ fn rectangle_sums_avx2(
     let ((column0, across0), (column1, across1)) =
         (cell(simd, &x[0], last), cell(simd, &x[1], last));
     let ((row0, down0), (row1, down1)) = (cell(simd, &y[0], last), cell(simd, &y[1], last));
+    // (As `u32`, so that the compiler knows an index plus the stride plus 2
+    // does not overflow: the tests of `running_sum`'s reads then fold into
+    // one. A tile's side is far below 2^32.)
+    let stride = stride as u32;
     let corners = [
         corner_index(simd, column0, row0, stride),
         corner_index(simd, column1, row0, stride),
@@ -200,16 +204,16 @@ fn cell(simd: pulp::x86::V3, v: &[f64; 4], last: f64) -> (std::arch::x86_64::__m
     (whole, pulp::cast(avx._mm256_sub_pd(v, whole)))
 }
 
-/// The index `row · stride + column` of four texel corners (whole numbers
-/// below 2^52, as the low bits of themselves plus 2^52).
+/// The index `row · stride + column` of four texel corners (whole numbers,
+/// below 2^32 in any tile: the low bits of themselves plus 2^52).
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 fn corner_index(
     simd: pulp::x86::V3,
     column: std::arch::x86_64::__m256d,
     row: std::arch::x86_64::__m256d,
-    stride: usize,
-) -> [u64; 4] {
+    stride: u32,
+) -> [u32; 4] {
     let avx = simd.avx;
     let two_52 = avx._mm256_set1_pd(TWO_52);
     let at = avx._mm256_add_pd(
@@ -217,10 +221,11 @@ fn corner_index(
         column,
     );
     let bits = avx._mm256_castpd_si256(avx._mm256_add_pd(at, two_52));
-    pulp::cast(
+    let at: [u64; 4] = pulp::cast(
         simd.avx2
             ._mm256_sub_epi64(bits, avx._mm256_castpd_si256(two_52)),
-    )
+    );
+    at.map(|at| at as u32)
 }
 
 /// `RowIntegrals::running_sum_in` at the texel whose first corner is at
@@ -230,14 +235,15 @@ fn corner_index(
 fn running_sum(
     simd: pulp::x86::V3,
     table: &[[f64; 4]],
-    stride: usize,
-    at: u64,
+    stride: u32,
+    at: u32,
     across: f64,
     down: f64,
 ) -> std::arch::x86_64::__m256d {
     // The texel's corners in its row of corners and the next (one test of
     // the bounds for all four).
-    let Some(corners) = table.get(at as usize..at as usize + stride + 2) else {
+    let (at, stride) = (at as usize, stride as usize);
+    let Some(corners) = table.get(at..at + stride + 2) else {
         return simd.avx._mm256_setzero_pd();
     };
     let load = |k: usize| pulp::cast(corners[k]);

@@ -1271,16 +1271,33 @@ fn box_block(
         return false;
     };
     // The four summed side by side where they are planned onto one tile
-    // (and are rectangles aligned with its texels); else one by one.
-    let lanes = [quads.lane(0), quads.lane(1), quads.lane(2), quads.lane(3)];
-    let onto = |k: usize| {
-        let (level, rect) = lanes[k].reads();
-        planned_onto(hot, planned, level, rect)
+    // (and are rectangles aligned with its texels); else one by one. Each
+    // alone takes the first slot that holds it, so where the first holds
+    // all four, that is each one's: one test, of the four's range.
+    let (level, range) = quads.reads();
+    let first_holds_all = held(hot, level, 0)
+        .zip(planned[slot(level)])
+        .filter(|(_, (bounds, _))| bounds.holds_every(range));
+    // (The lanes taken apart only where they are read one by one.)
+    let lanes = || [quads.lane(0), quads.lane(1), quads.lane(2), quads.lane(3)];
+    let one_tile = match first_holds_all {
+        Some((t, (_, table))) => Some((t, table)),
+        None => {
+            let onto = lanes().map(|quad| {
+                let (level, rect) = quad.reads();
+                planned_onto(hot, planned, level, rect)
+            });
+            match onto {
+                [Some(first), Some(b), Some(c), Some(d)]
+                    if (first.0 == b.0) & (first.0 == c.0) & (first.0 == d.0) =>
+                {
+                    Some((first.1, first.2))
+                }
+                _ => None,
+            }
+        }
     };
-    if let (Some(first), Some(b), Some(c), Some(d)) = (onto(0), onto(1), onto(2), onto(3))
-        && (first.0 == b.0) & (first.0 == c.0) & (first.0 == d.0)
-    {
-        let (_, t, table) = first;
+    if let Some((t, table)) = one_tile {
         let origin = (t.ox, t.oy);
         match quads.means(table, origin, isa) {
             Some(means) => {
@@ -1290,14 +1307,14 @@ fn box_block(
             }
             // (A loop, not a closure: one was left out of line, without AVX.)
             None => {
-                for (out, quad) in out.iter_mut().zip(&lanes) {
+                for (out, quad) in out.iter_mut().zip(&lanes()) {
                     *out = finish(quad.mean(table, origin, isa), settings.output);
                 }
             }
         }
         return true;
     }
-    for (quad, out) in lanes.iter().zip(out) {
+    for (quad, out) in lanes().iter().zip(out) {
         match box_from_hot(hot, planned, settings, quad, isa) {
             Some(value) => *out = value,
             None => return false,

@@ -21,7 +21,7 @@ use super::{Scratch, texels};
 use crate::colour::decode;
 use crate::footprint::{Footprint, cross, length};
 use crate::pyramid::Pyramid;
-use crate::source::{self, Plan, Planner, TileSource, Window};
+use crate::source::{self, Plan, Planner, RectRange, TileSource, Window};
 use crate::wide::Isa;
 use vtex_proto::tiling::{Layout, TexelRect, WrapMode};
 
@@ -417,22 +417,12 @@ impl InTile {
         if !small {
             return None;
         }
-        let none = TexelRect {
-            x0: 0,
-            y0: 0,
-            x1: 0,
-            y1: 0,
-        };
-        let mut rects = [none; 4];
-        for (k, rect) in rects.iter_mut().enumerate() {
-            *rect = bounding_texels([min_x[k], max_x[k]], [min_y[k], max_y[k]]);
-        }
         Some(FourInTile {
             level,
             xs,
             ys,
             area,
-            rects,
+            bounds: [min_x, max_x, min_y, max_y],
         })
     }
 
@@ -462,11 +452,38 @@ pub(crate) struct FourInTile {
     xs: [[f64; 4]; 4],
     ys: [[f64; 4]; 4],
     area: [f64; 4],
-    /// The texels each lane's quad covers.
-    rects: [TexelRect; 4],
+    /// The quads' bounds, lane by lane: the least and greatest `x`, then
+    /// `y` (the texels each covers are found from them when asked for).
+    bounds: [[f64; 4]; 4],
 }
 
 impl FourInTile {
+    /// The level, and the range of the texels the four quads cover (the
+    /// rectangles [`InTile::reads`] gives of each lane): from the bounds'
+    /// extremes over the lanes, as `floor` and `ceil` keep their order.
+    #[inline(always)]
+    pub(crate) fn reads(&self) -> (u32, RectRange) {
+        let [min_x, max_x, min_y, max_y] = &self.bounds;
+        // (Comparisons, where `f64::min` also tests for NaN: `four` made
+        // the bounds finite.)
+        let (min, max) = (
+            |a: f64, b: f64| if a < b { a } else { b },
+            |a: f64, b: f64| if a > b { a } else { b },
+        );
+        let least = |v: &[f64; 4]| min(min(v[0], v[1]), min(v[2], v[3]));
+        let greatest = |v: &[f64; 4]| max(max(v[0], v[1]), max(v[2], v[3]));
+        let (x0, y0) = (
+            [least(min_x), greatest(min_x)].map(|x| small_whole(floor(x))),
+            [least(min_y), greatest(min_y)].map(|y| small_whole(floor(y))),
+        );
+        // `bounding_texels`' far corner, at least one past the first.
+        let (x1, y1) = (
+            small_whole(ceil(greatest(max_x))).max(x0[1] + 1),
+            small_whole(ceil(greatest(max_y))).max(y0[1] + 1),
+        );
+        (self.level, RectRange { x0, y0, x1, y1 })
+    }
+
     /// [`InTile::mean`] of each lane, all four planned onto the tile whose
     /// first pixel is at level texel `origin`, when each is a rectangle
     /// aligned with the texels (`None` otherwise: then they go one by one).
@@ -504,7 +521,10 @@ impl FourInTile {
             shape: Shape {
                 corners: [corner(0), corner(1), corner(2), corner(3)],
                 area: self.area[k],
-                rect: self.rects[k],
+                rect: bounding_texels(
+                    [self.bounds[0][k], self.bounds[1][k]],
+                    [self.bounds[2][k], self.bounds[3][k]],
+                ),
             },
         }
     }
@@ -960,6 +980,14 @@ mod tests {
             if bits(got) != bits(&want) {
                 return Err(format!("{got:?} against {want:?}"));
             }
+        }
+        let rects: Vec<TexelRect> = (0..4).map(|k| four.lane(k).reads().1).collect();
+        let range = RectRange::of(&rects).ok_or("no rectangles")?;
+        if four.reads() != (four.level, range) {
+            return Err(format!(
+                "range {:?} against {range:?} of {rects:?}",
+                four.reads()
+            ));
         }
         Ok(())
     }
