@@ -448,7 +448,6 @@ impl RowIntegrals {
         dxdy: f64,
         sum: &mut [f64; 4],
     ) {
-        let stride = self.side + 1;
         let Some(last) = end.checked_sub(1).filter(|&last| last >= first) else {
             return;
         };
@@ -457,28 +456,34 @@ impl RowIntegrals {
             self.integral_at(first, lo[0]),
         );
         let mut acc = channels(|k| to[k] - from[k]);
+        // The tables cut to one length, and the indices `u32` (a tile's
+        // corners are far fewer than 2^32), so that the compiler knows a
+        // range of corners that lies in one lies in the other, and that its
+        // end does not overflow: one test of the bounds a border, not three.
+        let length = self.sums.len().min(self.integrals.len());
+        let (sums, integrals) = (&self.sums[..length], &self.integrals[..length]);
+        let stride = (self.side + 1) as u32;
         // Each border between rows `first ..= last`, at its height `border`;
         // and where the row below it starts in the tables.
         let mut border = first as f64;
-        let mut below = first * stride;
-        for _ in first + 1..=last {
+        let mut below = first as u32 * stride;
+        // (`first..last`, as many as `first + 1..=last`, whose iterator
+        // costs more.)
+        for _ in first..last {
             border += 1.0;
             let (column, across) = self.cell(lo[0] + (border - lo[1]) * dxdy);
-            let at = below + whole_index(column);
+            let at = (below + whole_index(column) as u32) as usize;
             below += stride;
-            let (Some(&g_below), Some(&g_above)) =
-                (self.integrals.get(at), self.integrals.get(at + stride))
-            else {
+            let corners = at..at + stride as usize + 2;
+            // Both rows' corners in both tables (indexed in the slices of
+            // them, whose length is known: no more tests).
+            let (Some(gs), Some(fs)) = (integrals.get(corners.clone()), sums.get(corners)) else {
                 continue;
             };
-            // Both rows' corners (one test of the bounds for both).
-            let Some((&[f0_below, f1_below, ..], &[f0_above, f1_above])) = self
-                .sums
-                .get(at..at + stride + 2)
-                .map(|corners| corners.split_at(stride))
-            else {
-                continue;
-            };
+            let stride = stride as usize;
+            let (g_below, g_above) = (gs[0], gs[stride]);
+            let (f0_below, f1_below, f0_above, f1_above) =
+                (fs[0], fs[1], fs[stride], fs[stride + 1]);
             // `G` below less `G` above, as one `integral` of the differences.
             let difference = |a: [f64; 4], b: [f64; 4]| channels(|k| a[k] - b[k]);
             let part = integral(
