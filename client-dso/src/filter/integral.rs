@@ -506,8 +506,11 @@ impl RowIntegrals {
     #[inline(always)]
     fn integral_at(&self, row: usize, x: f64) -> [f64; 4] {
         let (column, across) = self.cell(x);
-        let at = row * (self.side + 1) + whole_index(column);
-        match (self.sums.get(at..at + 2), self.integrals.get(at)) {
+        // (One length and `u32`, as in `edge_across_rows`: one test.)
+        let length = self.sums.len().min(self.integrals.len());
+        let (sums, integrals) = (&self.sums[..length], &self.integrals[..length]);
+        let at = (row as u32 * (self.side + 1) as u32 + whole_index(column) as u32) as usize;
+        match (sums.get(at..at + 2), integrals.get(at)) {
             (Some(&[f0, f1]), Some(&g0)) => integral(g0, f0, f1, across),
             _ => [0.0; 4],
         }
