@@ -31,7 +31,7 @@
 //! saves a steep edge's step reading and decoding the texel, the column
 //! tables a steep edge's steps through its whole rows.
 
-use super::round::{EXACT_BELOW, floor, small_whole};
+use super::round::{EXACT_BELOW, floor, nearest_small, small_whole};
 use crate::colour::decode;
 use crate::wide::Isa;
 
@@ -326,6 +326,21 @@ impl RowIntegrals {
         (whole, v - whole)
     }
 
+    /// [`RowIntegrals::cell`] of a row border's crossing at `x`, its column
+    /// as an index, from `x − ½` rounded to the nearest whole number (held
+    /// in `[0, side − 1]`): where `x` is on a texels' border that is either
+    /// of the two, and both give `G` there exactly, as `G` is continuous.
+    /// Fewer instructions than a floor, in the walk's loop.
+    #[inline(always)]
+    fn crossing_cell(&self, x: f64) -> (u32, f64) {
+        // (Comparisons, NaN taking column 0, as in `within`.)
+        let t = x - 0.5;
+        let t = if t > -0.5 { t } else { -0.5 };
+        let last = self.side_f64 - 1.0;
+        let (whole, column) = nearest_small(if t < last { t } else { last });
+        (column, x - whole)
+    }
+
     /// [`RowIntegrals::running_sum`] at a point given by its [`RowIntegrals::cell`]s.
     #[inline(always)]
     fn running_sum_in(&self, (column, across): (f64, f64), (row, down): (f64, f64)) -> [f64; 4] {
@@ -471,8 +486,8 @@ impl RowIntegrals {
         // costs more.)
         for _ in first..last {
             border += 1.0;
-            let (column, across) = self.cell(lo[0] + (border - lo[1]) * dxdy);
-            let at = (below + whole_index(column) as u32) as usize;
+            let (column, across) = self.crossing_cell(lo[0] + (border - lo[1]) * dxdy);
+            let at = (below + column) as usize;
             below += stride;
             let corners = at..at + stride as usize + 2;
             // Both rows' corners in both tables (indexed in the slices of

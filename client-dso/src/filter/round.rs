@@ -31,6 +31,16 @@ pub(crate) fn small_whole(w: f64) -> i64 {
     ((w + ROUND).to_bits() as i64).wrapping_sub(ROUND.to_bits() as i64)
 }
 
+/// `x` rounded to the nearest whole number (ties to even), as a float and
+/// as an integer, for `-0.5 ≤ x < 2^32` (a whole number's low bits of
+/// `x + ROUND` are the number below 2^32: cheaper than a floor, where
+/// either of two neighbours will do).
+#[inline(always)]
+pub(crate) fn nearest_small(x: f64) -> (f64, u32) {
+    let rounded = x + ROUND;
+    (rounded - ROUND, rounded.to_bits() as u32)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -44,6 +54,17 @@ mod tests {
                 prop_assert_eq!(ceil(v), v.ceil(), "ceil {}", v);
                 prop_assert_eq!(small_whole(floor(v)), v.floor() as i64, "whole {}", v);
                 prop_assert_eq!(small_whole(ceil(v)), v.ceil() as i64, "whole {}", v);
+            }
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn nearest_small_is_the_library_s(x in -0.5f64..4_294_967_295.0, small in -0.5f64..300.0) {
+            for v in [x, small, small.trunc(), small.trunc() + 0.5] {
+                let (whole, index) = nearest_small(v);
+                prop_assert_eq!(whole, v.round_ties_even(), "{}", v);
+                prop_assert_eq!(index, v.round_ties_even() as u32, "{}", v);
             }
         }
     }
