@@ -517,14 +517,15 @@ impl RowIntegrals {
         }
     }
 
-    /// `G` of row `row` at `x` (inside the tile).
+    /// `G` of row `row` at `x` (inside the tile; its texel by rounding, as
+    /// a border's crossing's: on a texels' border either gives `G` there).
     #[inline(always)]
     fn integral_at(&self, row: usize, x: f64) -> [f64; 4] {
-        let (column, across) = self.cell(x);
+        let (column, across) = self.crossing_cell(x);
         // (One length and `u32`, as in `edge_across_rows`: one test.)
         let length = self.sums.len().min(self.integrals.len());
         let (sums, integrals) = (&self.sums[..length], &self.integrals[..length]);
-        let at = (row as u32 * (self.side + 1) as u32 + whole_index(column) as u32) as usize;
+        let at = (row as u32 * (self.side + 1) as u32 + column) as usize;
         match (sums.get(at..at + 2), integrals.get(at)) {
             (Some(&[f0, f1]), Some(&g0)) => integral(g0, f0, f1, across),
             _ => [0.0; 4],
