@@ -471,12 +471,11 @@ impl RowIntegrals {
             self.integral_at(first, lo[0]),
         );
         let mut acc = channels(|k| to[k] - from[k]);
-        // The tables cut to one length, and the indices `u32` (a tile's
-        // corners are far fewer than 2^32), so that the compiler knows a
-        // range of corners that lies in one lies in the other, and that its
-        // end does not overflow: one test of the bounds a border, not three.
-        let length = self.sums.len().min(self.integrals.len());
-        let (sums, integrals) = (&self.sums[..length], &self.integrals[..length]);
+        // The tables of one length, and the indices `u32` (a tile's corners
+        // are far fewer than 2^32), so that the compiler knows the end of a
+        // range of corners does not overflow: one test of the bounds a
+        // border, not three.
+        let (sums, integrals) = self.sums_and_integrals();
         let stride = (self.side + 1) as u32;
         // Each border between rows `first ..= last`, at its height `border`;
         // and where the row below it starts in the tables.
@@ -517,14 +516,21 @@ impl RowIntegrals {
         }
     }
 
+    /// `F`'s and `G`'s tables cut to one length, so that the compiler knows
+    /// a range of corners that lies in one lies in the other.
+    #[inline(always)]
+    fn sums_and_integrals(&self) -> (&[[f64; 4]], &[[f64; 4]]) {
+        let length = self.sums.len().min(self.integrals.len());
+        (&self.sums[..length], &self.integrals[..length])
+    }
+
     /// `G` of row `row` at `x` (inside the tile; its texel by rounding, as
     /// a border's crossing's: on a texels' border either gives `G` there).
     #[inline(always)]
     fn integral_at(&self, row: usize, x: f64) -> [f64; 4] {
         let (column, across) = self.crossing_cell(x);
         // (One length and `u32`, as in `edge_across_rows`: one test.)
-        let length = self.sums.len().min(self.integrals.len());
-        let (sums, integrals) = (&self.sums[..length], &self.integrals[..length]);
+        let (sums, integrals) = self.sums_and_integrals();
         let at = (row as u32 * (self.side + 1) as u32 + column) as usize;
         match (sums.get(at..at + 2), integrals.get(at)) {
             (Some(&[f0, f1]), Some(&g0)) => integral(g0, f0, f1, across),
